@@ -1,0 +1,37 @@
+# The dexgrasp stack with docker compose:
+#   DEXGRASP_TOKEN=$(openssl rand -hex 16) docker compose -f docker/compose.yaml up --build
+# Services bind 0.0.0.0 inside their containers, so each requires the bearer token (DEXGRASP_TOKEN).
+# Ports and settings are the ones `dexgrasp up` uses (services/registry.py); tests/foundation/test_compose.py
+# fails when the two drift apart.
+
+x-dexgrasp: &dexgrasp
+  build:
+    context: ..
+    dockerfile: docker/Dockerfile
+  image: dexgrasp:latest
+  restart: unless-stopped
+
+services:
+  redis:
+    image: redis:7-alpine
+    ports: ["6379:6379"]
+    healthcheck:
+      test: ["CMD", "redis-cli", "ping"]
+      interval: 5s
+      timeout: 2s
+      retries: 10
+
+  robot:
+    <<: *dexgrasp
+    command: ["robot"]
+    ports: ["50051:50051", "8051:8051"]
+    environment:
+      DEXGRASP_ROBOT_HOST: 0.0.0.0
+      DEXGRASP_ROBOT_GRPC_PORT: "50051"
+      DEXGRASP_ROBOT_HTTP_PORT: "8051"
+      DEXGRASP_ROBOT_AUTH_TOKEN: ${DEXGRASP_TOKEN:?set DEXGRASP_TOKEN}
+    healthcheck:
+      test: ["CMD", "python", "-m", "services.cli.main", "status", "--only", "robot", "--address", "127.0.0.1:50051"]
+      interval: 5s
+      timeout: 3s
+      retries: 30
