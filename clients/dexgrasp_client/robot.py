@@ -229,6 +229,8 @@ class RobotClient:
         actions = np.asarray(actions)
         if actions.ndim == 1:
             actions = actions[None]
+        if max_steps < 0:  # uint32 on the wire: refuse here with the driver's message rather than protobuf's
+            raise InvalidArgument(f"max_steps {max_steps} must be ≥ 0 (0: all)")
         request = pb.ExecuteChunkRequest(lease_id=lease_id, actions=codec.encode_tensor(actions),
                                          max_steps=max_steps, return_observation=return_observation)
         return ExecuteResult.from_proto(self._call(self._stub.ExecuteChunk, request))

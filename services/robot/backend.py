@@ -43,3 +43,39 @@ class RobotBackend(Protocol):
     def drop_from_hand(self) -> None: ...
 
     def close(self) -> None: ...
+
+
+class ThreadBound:
+    """Runs every call of a backend on one dedicated thread.
+
+    MuJoCo's offscreen GL contexts (EGL/OSMesa) are current on the thread that made them, and hardware SDKs
+    often have the same affinity; gRPC serves calls on a pool of threads. Construct through `create` so the
+    backend is also built on its thread.
+    """
+
+    def __init__(self, executor, backend) -> None:
+        self._executor = executor
+        self._backend = backend
+
+    @classmethod
+    def create(cls, factory, *args, **kwargs) -> "ThreadBound":
+        from concurrent.futures import ThreadPoolExecutor
+
+        executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="robot-backend")
+        return cls(executor, executor.submit(factory, *args, **kwargs).result())
+
+    def __getattr__(self, name: str):
+        attr = getattr(self._backend, name)
+        if not callable(attr):
+            return attr
+
+        def call(*args, **kwargs):
+            return self._executor.submit(attr, *args, **kwargs).result()
+
+        return call
+
+    def close(self) -> None:
+        try:
+            self._executor.submit(self._backend.close).result()
+        finally:
+            self._executor.shutdown(wait=True)

@@ -6,6 +6,7 @@ from dexgrasp_client.errors import InvalidArgument
 from dexgrasp_client.robot import RobotClient
 from services.common.process import ServiceParts
 
+from .backend import ThreadBound
 from .driver import RobotDriver
 from .grpc_service import SERVICE_NAMES, add_to_server
 from .settings import RobotSettings as Settings
@@ -34,7 +35,7 @@ def build_core(settings: Settings) -> RobotDriver:
         scene = load_scenes(settings.scene_file)[0]
     else:
         scene = generate(settings.scene_split, 1, settings.scene_seed)[0]
-    backend = SimBackend(scene, camera_sizes=_camera_sizes(settings), seed=settings.scene_seed)
+    backend = ThreadBound.create(SimBackend, scene, camera_sizes=_camera_sizes(settings), seed=settings.scene_seed)
     return RobotDriver(backend, clock=settings.clock, watchdog_s=settings.watchdog_s,
                        lease_timeout_s=settings.lease_timeout_s)
 

@@ -65,9 +65,9 @@ class SimBackend:
             self.emulator.set_object_pose(name, pos, quat)
 
     def place_motion(self) -> Iterator[np.ndarray]:
-        from sim_robot.expert import place_motion
+        from sim_robot.expert import plan_place
 
-        return place_motion(self.emulator)
+        return iter(plan_place(self.emulator))
 
     def load_scene(self, scene_json: str, seed: int) -> tuple[str, list[str]]:
         try:

@@ -1,0 +1,309 @@
+"""Scripted, privileged grasping expert: approach -> pre-shape -> descend -> close -> lift, then place.
+
+It knows the object poses and geometry (from the emulator) and re-plans the grasp pose from the current object
+pose every control step until the hand closes, so it corrects its own injected noise and small disturbances.
+Arm targets come from damped-least-squares IK on the grasp site; every action respects the spec's joint
+speed limits, so demonstrations are executable by the robot driver unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sim_robot.emulator import Emulator
+from sim_robot.ik import ArmIK
+from sim_robot.spec import ROBOT
+
+# Hand geometry the planner relies on (see assets/robot.xml): fingers curl down at hand x ~ +0.05, the
+# thumb stands at x ~ -0.05, so the object is squeezed along the hand's x axis.
+_FINGER_INNER_X = 0.048
+_MAX_SQUEEZE = 0.095  # [m] widest object span the hand closes around
+SIDE_GRASP_HEIGHT = 0.11  # [m] objects at least this tall are grasped from the side
+LIFT = 0.25  # [m] lift of the hand after closing (the metric needs the object's bottom >= 0.10 m up)
+
+# The thumb stays half rotated until the palm is at the object: in opposition it sticks out ~8 cm.
+APPROACH_SHAPE = np.array([0.9, 0.0, 0.3, 0.3, 0.3, 0.3])
+PRESHAPE = np.array([1.5, 0.2, 0.35, 0.35, 0.35, 0.35])
+CLOSED = np.array([1.55, 1.0, 1.6, 1.6, 1.6, 1.6])
+OPEN = np.array([0.8, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+# Phase lengths in control steps (20 Hz); about 75 in all, like the paper's demonstrations.
+PHASES = (("transfer", 20), ("approach", 10), ("descend", 14), ("close", 12), ("lift", 19))
+TOP_PALM_MIN_HEIGHT = 0.085  # [m] palm never lower: the curled fingers and thumb reach ~2-7 cm below it
+
+
+@dataclass(frozen=True)
+class GraspPlan:
+    kind: str  # "top" or "side"
+    hover: np.ndarray  # above the standoff, clear of the objects
+    position: np.ndarray  # grasp-site target at contact [m]
+    rotation: np.ndarray  # grasp-site orientation (columns: fingers, across, palm normal)
+    standoff: np.ndarray  # grasp-site target before the final straight move
+
+
+def _rot_from_xz(x: np.ndarray, z: np.ndarray) -> np.ndarray:
+    x = x / np.linalg.norm(x)
+    z = z - x * (x @ z)
+    z = z / np.linalg.norm(z)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def _yaw_axes(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The object's body x and y axes projected onto the table plane."""
+    w, x, y, z = quat
+    ax = np.array([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 0.0])
+    ay = np.array([2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 0.0])
+    return ax / (np.linalg.norm(ax) + 1e-9), ay / (np.linalg.norm(ay) + 1e-9)
+
+
+def plan_grasp(emulator: Emulator, target: str, offset: np.ndarray | None = None, yaw_noise: float = 0.0) -> GraspPlan:
+    """Grasp pose for the object's current pose: top grasp for low objects, side grasp for tall ones."""
+    pos, quat = emulator.object_pose(target)
+    half = emulator.object_half_extents(target)
+    lo, hi = emulator.object_extents(target)
+    centre = (lo + hi) / 2
+    height = hi[2] - max(lo[2], 0.0)
+    ax, ay = _yaw_axes(quat)
+    radial = np.array([centre[0], centre[1], 0.0])
+    radial /= np.linalg.norm(radial)
+    # The squeeze direction is the object's smaller horizontal axis; fingers point away from the base.
+    small, large, s_half, l_half = (ax, ay, half[0], half[1]) if half[0] <= half[1] else (ay, ax, half[1], half[0])
+    down = np.array([0.0, 0.0, -1.0])
+    if height >= SIDE_GRASP_HEIGHT:
+        # Palm faces the object horizontally; approach along the horizontal axis closest to radial whose
+        # perpendicular span fits in the hand.
+        options = [(large, s_half, l_half), (small, l_half, s_half)]
+        best = None
+        for axis, squeeze_half, depth_half in options:
+            if 2 * squeeze_half > _MAX_SQUEEZE:
+                continue
+            for sign in (1.0, -1.0):
+                a = sign * axis
+                score = a @ radial
+                if best is None or score > best[0]:
+                    best = (score, a, squeeze_half, depth_half)
+        _, approach, squeeze_half, depth_half = best  # type: ignore[misc]
+        approach = _rotate_z(approach, yaw_noise)
+        fingers = np.cross(np.array([0.0, 0.0, 1.0]), approach)
+        rot = _rot_from_xz(fingers, approach)
+        z = float(np.clip(0.45 * height, 0.055, 0.11))
+        c = max(0.0, _FINGER_INNER_X - squeeze_half - 0.006)
+        grasp = np.array([centre[0], centre[1], z]) - approach * (depth_half + 0.004) - fingers * c
+        standoff = grasp - approach * 0.10 + np.array([0, 0, 0.02])
+        kind = "side"
+    else:
+        fingers = small if small @ radial >= 0 else -small
+        fingers = _rotate_z(fingers, yaw_noise)
+        rot = _rot_from_xz(fingers, down)
+        c = max(0.0, _FINGER_INNER_X - s_half - 0.006)
+        top = hi[2]
+        grasp = np.array([centre[0], centre[1], max(top + 0.004, TOP_PALM_MIN_HEIGHT)]) - fingers * c
+        standoff = grasp + np.array([0.0, 0.0, 0.10])
+        kind = "top"
+    if offset is not None:
+        grasp = grasp + offset
+        standoff = standoff + offset
+    hover = standoff.copy()
+    # High enough that fingers and thumb, hanging up to ~10 cm below the site while the hand turns, clear
+    # every object on the way.
+    hover[2] = max(standoff[2], emulator.highest_object_top() + 0.13)
+    return GraspPlan(kind=kind, position=grasp, rotation=rot, standoff=standoff, hover=hover)
+
+
+def _rotate_z(v: np.ndarray, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]])
+
+
+def _smooth(t: float) -> float:
+    t = min(max(t, 0.0), 1.0)
+    return t * t * (3 - 2 * t)
+
+
+def _slerp_mat(r0: np.ndarray, r1: np.ndarray, t: float) -> np.ndarray:
+    from scipy.spatial.transform import Rotation, Slerp
+
+    return Slerp([0, 1], Rotation.from_matrix([r0, r1]))(t).as_matrix()
+
+
+@dataclass
+class NoiseConfig:
+    """Seeded perturbations that make demonstrations diverse but keep them recoverable."""
+
+    position: float = 0.006  # [m] std of the grasp-pose offset (x, y), half of it in z
+    yaw: float = math.radians(5.0)  # [rad] std of the squeeze-direction yaw
+    action: float = 0.004  # [rad] std of per-step arm target noise
+    timing: int = 2  # +- control steps per phase
+
+    @classmethod
+    def none(cls) -> "NoiseConfig":
+        return cls(position=0.0, yaw=0.0, action=0.0, timing=0)
+
+
+class Expert:
+    """Closed-loop scripted grasp of one target; `act` once per control step until `done`."""
+
+    def __init__(self, emulator: Emulator, target_name: str, seed: int = 0, noise: NoiseConfig | None = None) -> None:
+        emulator._check_object(target_name)
+        self.em = emulator
+        self.target = target_name
+        self.noise = noise if noise is not None else NoiseConfig()
+        self.rng = np.random.default_rng(seed)
+        arm = [j.name for j in ROBOT.joints if j.group == "arm"]
+        self.ik = ArmIK(emulator.model, "grasp_site", arm)
+        n = self.noise
+        self.offset = self.rng.normal(0, 1, 3) * np.array([n.position, n.position, n.position / 2])
+        self.yaw_noise = float(self.rng.normal(0, n.yaw)) if n.yaw > 0 else 0.0
+        self.phases = [(name, max(4, length + (int(self.rng.integers(-n.timing, n.timing + 1)) if n.timing else 0)))
+                       for name, length in PHASES]
+        self.t = 0
+        self.phase_index = 0
+        self.phase_t = 0
+        self.q_cmd = emulator.state()
+        self._arm = ROBOT.arm_slice
+        self._hand = ROBOT.hand_slice
+        self._max_step = ROBOT.max_speed * ROBOT.control_period
+        self._phase_start_pose = emulator.grasp_site_pose()
+        self._lift_start: tuple[np.ndarray, np.ndarray] | None = None
+        self.plan = plan_grasp(emulator, target_name, self.offset, self.yaw_noise)
+        self.posture = np.asarray(ROBOT.home)[self._arm]
+
+    @property
+    def done(self) -> bool:
+        return self.phase_index >= len(self.phases)
+
+    @property
+    def phase(self) -> str:
+        return "hold" if self.done else self.phases[self.phase_index][0]
+
+    def act(self, obs_or_state: object = None) -> np.ndarray:
+        """Next 13-value target. Reads privileged state from the emulator; the argument is for interface
+        compatibility with learned policies and is not needed."""
+        if self.done:
+            return self.q_cmd.copy()
+        name, length = self.phases[self.phase_index]
+        s = _smooth((self.phase_t + 1) / length)
+        hand_target = self.q_cmd[self._hand]
+        if name in ("transfer", "approach", "descend"):
+            self.plan = plan_grasp(self.em, self.target, self.offset, self.yaw_noise)
+        p0, r0 = self._phase_start_pose
+        if name == "transfer":
+            pos = p0 + s * (self.plan.hover - p0) + np.array([0.0, 0.0, 0.05 * math.sin(math.pi * s)])
+            rot = _slerp_mat(r0, self.plan.rotation, s)
+            hand_target = OPEN + s * (APPROACH_SHAPE - OPEN)
+        elif name == "approach":
+            pos, rot = p0 + s * (self.plan.standoff - p0), _slerp_mat(r0, self.plan.rotation, s)
+            hand_target = APPROACH_SHAPE
+        elif name == "descend":
+            pos, rot = p0 + s * (self.plan.position - p0), _slerp_mat(r0, self.plan.rotation, s)
+            hand_target = APPROACH_SHAPE + s * (PRESHAPE - APPROACH_SHAPE)
+        elif name == "close":
+            pos, rot = self.plan.position, self.plan.rotation
+            hand_target = PRESHAPE + s * (CLOSED - PRESHAPE)
+        else:  # lift straight up
+            pos, rot = p0 + np.array([0.0, 0.0, LIFT * s]), r0
+            hand_target = CLOSED
+        ik = self.ik.solve(pos, rot, self.q_cmd[self._arm], qpos=self.em.data.qpos, posture=self.posture,
+                           iterations=25)
+        arm = ik.q
+        if self.noise.action > 0 and name in ("transfer", "approach"):
+            arm = arm + self.rng.normal(0, self.noise.action, arm.shape)
+        target = np.concatenate([arm, hand_target])
+        step = np.clip(target - self.q_cmd, -self._max_step, self._max_step)
+        self.q_cmd = np.clip(self.q_cmd + step, ROBOT.lower, ROBOT.upper)
+        self._advance()
+        return self.q_cmd.copy()
+
+    def _advance(self) -> None:
+        self.t += 1
+        self.phase_t += 1
+        if self.phase_t >= self.phases[self.phase_index][1]:
+            self.phase_index += 1
+            self.phase_t = 0
+            # The next phase starts from the pose the current one commanded, so motion stays continuous.
+            if self.phase_index < len(self.phases) and self.phases[self.phase_index][0] == "lift":
+                self._phase_start_pose = (self.plan.position.copy(), self.plan.rotation.copy())
+            else:
+                self._phase_start_pose = self.ik.site_pose(self.q_cmd[self._arm], self.em.data.qpos)
+
+
+@dataclass
+class EpisodeResult:
+    success: bool
+    reason: str
+    steps: int
+    actions: np.ndarray  # (steps, 13)
+    states: np.ndarray  # (steps, 13), measured before each action
+    grasp_kind: str = ""
+    extra: dict = field(default_factory=dict)
+
+
+def run_episode(
+    emulator: Emulator,
+    target: str,
+    seed: int = 0,
+    *,
+    noise: NoiseConfig | None = None,
+    hold_seconds: float = 20.0,
+    reset: bool = True,
+) -> EpisodeResult:
+    """Scripted grasp of `target`, then the paper's hold test (no rendering)."""
+    from sim_robot.success import hold_test
+
+    if reset:
+        emulator.reset(seed)
+    expert = Expert(emulator, target, seed=seed, noise=noise)
+    actions, states = [], []
+    while not expert.done:
+        states.append(emulator.state())
+        a = expert.act()
+        actions.append(a)
+        emulator.step(a)
+    ok, reason = hold_test(emulator, target, actions[-1], seconds=hold_seconds)
+    return EpisodeResult(success=ok, reason=reason, steps=len(actions), actions=np.array(actions),
+                         states=np.array(states), grasp_kind=expert.plan.kind)
+
+
+# ------------------------------------------------------------------------------------------------ placing
+DROP_ZONE = np.array([0.3, -0.45, 0.25])
+
+
+def plan_place(emulator: Emulator, steps_move: int = 30, steps_open: int = 8, steps_home: int = 30) -> np.ndarray:
+    """Actions (T, 13) from the current state: carry to the drop zone beside the workspace, open, go home."""
+    arm_names = [j.name for j in ROBOT.joints if j.group == "arm"]
+    ik = ArmIK(emulator.model, "grasp_site", arm_names)
+    q = emulator.last_action()
+    arm, hand = ROBOT.arm_slice, ROBOT.hand_slice
+    p0, r0 = ik.site_pose(q[arm], emulator.data.qpos)
+    lifted = p0.copy()
+    lifted[2] = max(p0[2], DROP_ZONE[2])
+    down = _rot_from_xz(np.array([1.0, 0, 0]), np.array([0, 0, -1.0]))
+    out = []
+    max_step = ROBOT.max_speed * ROBOT.control_period
+    home = np.asarray(ROBOT.home)
+    for i in range(steps_move):
+        s = _smooth((i + 1) / steps_move)
+        pos = p0 + s * (DROP_ZONE - p0) if i > 2 else lifted
+        res = ik.solve(pos, _slerp_mat(r0, down, s), q[arm], posture=home[arm], iterations=25)
+        nxt = q.copy()
+        nxt[arm] = res.q
+        q = q + np.clip(nxt - q, -max_step, max_step)
+        out.append(q.copy())
+    for i in range(steps_open):
+        nxt = q.copy()
+        nxt[hand] = OPEN
+        q = q + np.clip(nxt - q, -max_step, max_step)
+        out.append(q.copy())
+    for i in range(steps_home):
+        q = q + np.clip(home - q, -max_step, max_step)
+        out.append(q.copy())
+    return np.array(out)
+
+
+def place(emulator: Emulator) -> None:
+    """Execute the place motion in the emulator."""
+    for a in plan_place(emulator):
+        emulator.step(a)

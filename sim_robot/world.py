@@ -1,0 +1,68 @@
+"""Builds the compiled MuJoCo model of one scene: the base robot/table MJCF plus the scene's objects."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping, Protocol
+
+import mujoco
+
+from sim_robot.spec import ROBOT
+
+ASSETS = Path(__file__).parent / "assets"
+BASE_SCENE = ASSETS / "scene.xml"
+
+
+class SceneBuilder(Protocol):
+    """What `sim_robot.scene_builder` provides; tests pass a stand-in with the same two functions."""
+
+    def populate(self, spec: mujoco.MjSpec, scene: Any) -> None: ...
+
+    def animate_lighting(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Any) -> None: ...
+
+
+def default_builder() -> SceneBuilder:
+    # Imported lazily so that the robot model can be loaded and tested without the scene library.
+    from sim_robot import scene_builder
+
+    return scene_builder  # type: ignore[return-value]
+
+
+def camera_sizes_for(camera_sizes: Mapping[str, tuple[int, int]] | None = None) -> dict[str, tuple[int, int]]:
+    """(width, height) per camera: the spec's sizes, overridden by `camera_sizes`."""
+    sizes = {c.name: (c.width, c.height) for c in ROBOT.cameras}
+    for name, size in (camera_sizes or {}).items():
+        if name not in sizes:
+            raise KeyError(f"unknown camera {name!r}; available: {sorted(sizes)}")
+        w, h = int(size[0]), int(size[1])
+        if w <= 0 or h <= 0:
+            raise ValueError(f"camera {name!r}: size must be positive, got {size!r}")
+        sizes[name] = (w, h)
+    return sizes
+
+
+def base_spec() -> mujoco.MjSpec:
+    """The robot on its table, no objects."""
+    return mujoco.MjSpec.from_file(str(BASE_SCENE))
+
+
+def build_model(
+    scene: Any | None,
+    camera_sizes: Mapping[str, tuple[int, int]] | None = None,
+    *,
+    builder: SceneBuilder | None = None,
+) -> mujoco.MjModel:
+    """Compile the base model with `scene` added by `builder.populate` (None: the bare robot and table)."""
+    spec = base_spec()
+    if scene is not None:
+        (builder or default_builder()).populate(spec, scene)
+    sizes = camera_sizes_for(camera_sizes)
+    # The offscreen framebuffer must hold the largest camera image or mujoco.Renderer refuses the size.
+    spec.visual.global_.offwidth = max(max(w for w, _ in sizes.values()), spec.visual.global_.offwidth)
+    spec.visual.global_.offheight = max(max(h for _, h in sizes.values()), spec.visual.global_.offheight)
+    spec.option.timestep = ROBOT.physics_timestep
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        scene_id = getattr(scene, "id", None)
+        raise ValueError(f"could not compile scene {scene_id!r}: {exc}") from exc

@@ -1,0 +1,110 @@
+import mujoco
+import numpy as np
+import pytest
+
+from sim_robot.emulator import Emulator, Observation
+from sim_robot.primitive_scenes import PrimitiveBuilder, PrimitiveObject, PrimitiveScene, random_scene
+from sim_robot.spec import ROBOT
+from sim_robot.success import SuccessDetector, hold_test
+
+SMALL = {"head": (160, 120), "wrist": (96, 96)}
+
+
+def _scene() -> PrimitiveScene:
+    return PrimitiveScene(id="unit", target="can", objects=[
+        PrimitiveObject("can", "cylinder", (0.03, 0.05), 0.5, 0.0, mass=0.2),
+        PrimitiveObject("block", "box", (0.025, 0.04, 0.03), 0.45, 0.18, yaw=0.5, mass=0.1),
+        PrimitiveObject("ball", "sphere", (0.03,), 0.6, -0.15, mass=0.05),
+    ])
+
+
+@pytest.fixture()
+def em() -> Emulator:
+    e = Emulator(_scene(), camera_sizes=SMALL, builder=PrimitiveBuilder())
+    yield e
+    e.close()
+
+
+def test_reset_state_is_home(em):
+    assert em.state().shape == (13,) and em.state().dtype == np.float64
+    assert em.state() == pytest.approx(np.array(ROBOT.home), abs=1e-6)
+    gt = em.ground_truth()
+    assert set(gt) == {"can", "block", "ball"}
+    assert all(t.on_table and not t.in_hand and not t.left_table for t in gt.values())
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_random_controls_step_cleanly(seed):
+    em = Emulator(random_scene(seed, 6), builder=PrimitiveBuilder())
+    rng = np.random.default_rng(seed)
+    a = np.array(ROBOT.home)
+    for _ in range(int(1.0 / ROBOT.control_period)):
+        a = np.clip(a + rng.uniform(-0.1, 0.1, 13), ROBOT.lower, ROBOT.upper)
+        em.step(a)
+    assert np.all(np.isfinite(em.data.qpos)) and np.all(np.isfinite(em.data.qvel))
+    assert all(w.number == 0 for w in em.data.warning), [w.number for w in em.data.warning]
+    assert em.sim_time == pytest.approx(1.0)
+
+
+def test_renders_have_shapes_and_dtypes(em):
+    obs = em.observe()
+    assert isinstance(obs, Observation)
+    assert obs.head_rgb.shape == (120, 160, 3) and obs.head_rgb.dtype == np.uint8
+    assert obs.wrist_rgb.shape == (96, 96, 3) and obs.wrist_rgb.dtype == np.uint8
+    depth = em.render("head", "depth")
+    assert depth.shape == (120, 160) and depth.dtype == np.float32
+    assert 0.3 < float(np.median(depth)) < 3.0  # metres to the table
+    seg = em.render("head", "segmentation")
+    assert seg.dtype == np.int32 and set(np.unique(seg)) <= {-1, 0, 1, 2}
+    for name in em.object_names:
+        assert em.object_mask(name).sum() > 10, name
+
+
+def test_unknown_names_list_the_choices(em):
+    with pytest.raises(KeyError, match="available"):
+        em.object_pose("nope")
+    with pytest.raises(KeyError, match="available"):
+        em.render("nope")
+    with pytest.raises(ValueError, match="13"):
+        em.step(np.zeros(3))
+
+
+def test_deterministic_given_seed():
+    runs = []
+    for _ in range(2):
+        em = Emulator(random_scene(5, 4), builder=PrimitiveBuilder(), seed=3)
+        rng = np.random.default_rng(0)
+        a = np.array(ROBOT.home)
+        for _ in range(10):
+            a = np.clip(a + rng.uniform(-0.1, 0.1, 13), ROBOT.lower, ROBOT.upper)
+            em.step(a)
+        runs.append(em.data.qpos.copy())
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_set_object_pose_and_success_detector(em):
+    # An object placed in the air falls: detector never reports success; lifted and resting differ.
+    em.set_object_pose("ball", [0.6, -0.15, 0.3], [1, 0, 0, 0])
+    assert em.ground_truth()["ball"].bottom_height == pytest.approx(0.27, abs=1e-3)
+    det = SuccessDetector("ball", hold_seconds=0.5)
+    assert not det.update(em)  # in the air, not yet held long enough
+    ok, reason = hold_test(em, "ball", em.last_action(), seconds=1.0)
+    assert not ok and "dropped" in reason
+    assert em.ground_truth()["ball"].on_table
+    ok, reason = hold_test(em, "can", seconds=1.0)
+    assert not ok and "not lifted" in reason
+
+
+def test_held_object_is_held_by_friction_only(em):
+    from sim_robot.expert import NoiseConfig, run_episode
+
+    res = run_episode(em, "can", seed=0, noise=NoiseConfig.none(), hold_seconds=1.0)
+    assert res.success, res.reason
+    gt = em.ground_truth()["can"]
+    assert gt.in_hand and gt.bottom_height > 0.1
+    assert "thumb" in em.hand_touching("can")
+    assert all(t == mujoco.mjtEq.mjEQ_JOINT for t in em.model.eq_type)  # no weld to the object
+    em.drop_from_hand()
+    for _ in range(20):
+        em.step(em.last_action())
+    assert em.ground_truth()["can"].bottom_height < 0.05
