@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+
+# Headless offscreen rendering unless the user chose a GL backend; must precede any mujoco import.
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 from dexgrasp_client.errors import DexgraspError, InvalidArgument
 from services.registry import SERVICES, entry
@@ -63,9 +67,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timeout", type=float, default=1.0)
     p.set_defaults(func=_status)
 
-    from . import sim_commands
+    from . import demo, sim_commands
 
     sim_commands.register(sub)
+    demo.register(sub)
     return parser
 
 

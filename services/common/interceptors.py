@@ -7,6 +7,7 @@ server log, never on the wire).
 
 from __future__ import annotations
 
+import contextlib
 import hmac
 import logging
 import time
@@ -79,36 +80,32 @@ class ObservabilityInterceptor(grpc.ServerInterceptor):
         def wrap(fn, streaming: bool):
             if streaming:
                 def run_stream(request, context):
-                    token = request_id.set(rid)
-                    start, code = time.perf_counter(), "OK"
-                    context.set_trailing_metadata((("x-request-id", rid),))
-                    try:
+                    with self._observed(context, method, rid):
                         yield from fn(request, context)
-                    except Exception as exc:  # noqa: BLE001 - every failure is mapped, logged and counted
-                        status, message = self._status(exc, context, method, rid)
-                        code = status.name
-                        context.abort(status, message)
-                    finally:
-                        self._record(method, code, start)
-                        request_id.reset(token)
                 return run_stream
 
             def run(request, context):
-                token = request_id.set(rid)
-                start, code = time.perf_counter(), "OK"
-                context.set_trailing_metadata((("x-request-id", rid),))
-                try:
+                with self._observed(context, method, rid):
                     return fn(request, context)
-                except Exception as exc:  # noqa: BLE001
-                    status, message = self._status(exc, context, method, rid)
-                    code = status.name
-                    context.abort(status, message)
-                finally:
-                    self._record(method, code, start)
-                    request_id.reset(token)
             return run
 
         return _wrap_handler(handler, wrap)
+
+    @contextlib.contextmanager
+    def _observed(self, context: grpc.ServicerContext, method: str, rid: str):
+        """Request id in the logs and trailers; any failure mapped to its status; the call counted and timed."""
+        token = request_id.set(rid)
+        start, code = time.perf_counter(), "OK"
+        context.set_trailing_metadata((("x-request-id", rid),))
+        try:
+            yield
+        except Exception as exc:  # noqa: BLE001 - every failure is mapped, logged and counted
+            status, message = self._status(exc, context, method, rid)
+            code = status.name
+            context.abort(status, message)
+        finally:
+            self._record(method, code, start)
+            request_id.reset(token)
 
     def _status(self, exc: Exception, context: grpc.ServicerContext, method: str,
                 rid: str) -> tuple[grpc.StatusCode, str]:

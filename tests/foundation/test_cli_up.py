@@ -2,7 +2,6 @@
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -16,11 +15,6 @@ from services.registry import SERVICES
 
 ROOT = Path(__file__).resolve().parents[2]
 
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _descendants(pid: int) -> set[int]:
@@ -48,11 +42,11 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.timeout(300)
-def test_up_status_and_ctrl_c_leaves_nothing_behind():
+def test_up_status_and_ctrl_c_leaves_nothing_behind(free_port):
     env = {**os.environ, "MUJOCO_GL": "egl", "PYTHONUNBUFFERED": "1"}
     ports = {}
     for name in SERVICES:  # fresh ports so a developer's running stack does not interfere
-        ports[name] = (_free_port(), _free_port())
+        ports[name] = (free_port(), free_port())
         env[f"DEXGRASP_{name.upper()}_GRPC_PORT"] = str(ports[name][0])
         env[f"DEXGRASP_{name.upper()}_HTTP_PORT"] = str(ports[name][1])
     env["DEXGRASP_ROBOT_HEAD_WIDTH"], env["DEXGRASP_ROBOT_HEAD_HEIGHT"] = "160", "120"

@@ -176,13 +176,13 @@ def test_settings_from_file_are_overridden_by_env(tmp_path, monkeypatch):
         _Settings()
 
 
-def test_http_side_serves_health_metrics_and_openapi_with_auth():
+def test_http_side_serves_health_metrics_and_openapi_with_auth(free_port):
     service, _ = _start(auth_token=TOKEN)
     try:
         assert service.http is None  # no port asked and no routes: gRPC only
     finally:
         service.stop()
-    settings = _Settings(grpc_port=0, http_port=_free_port(), auth_token=TOKEN)
+    settings = _Settings(grpc_port=0, http_port=free_port(), auth_token=TOKEN)
     parts = ServiceParts("runtime test", (SERVICE,),
                          lambda server: features_pb2_grpc.add_FeaturesServiceServicer_to_server(_Servicer(), server))
     service = RunningService(settings, parts)
@@ -224,10 +224,3 @@ def test_concurrent_clients_are_served_in_parallel(open_service):
         t.join()
     assert not errors
 
-
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
