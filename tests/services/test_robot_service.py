@@ -13,7 +13,9 @@ import pytest
 from dexgrasp_client.errors import FailedPrecondition, InvalidArgument, NotFound
 from dexgrasp_client.robot import Move, RobotClient
 from services.common.process import RunningService
+from services.registry import resolve
 from services.robot import service as robot_service
+from services.robot.driver import RobotDriver
 from sim_robot.spec import ROBOT
 
 HOLD_WINDOW_S = 0.3
@@ -34,16 +36,17 @@ def served():
 
 @pytest.fixture(params=["local", "grpc"])
 def robot(request):
+    """The same API built by the resolver from configuration: the core in-process, or a client of a server."""
     if request.param == "local":
-        driver = robot_service.build_core(_settings())
-        yield driver
-        driver.close()
+        fields = _settings().model_dump(exclude={"auth_token"})
+        api = resolve("robot", "local", **fields)
+        assert isinstance(api, RobotDriver)
     else:
-        running = request.getfixturevalue("served")
-        client = RobotClient(running.grpc_target)
-        client.reset(reload_scene=True, clear_estop=True)
-        yield client
-        client.close()
+        api = resolve("robot", request.getfixturevalue("served").grpc_target)
+        assert isinstance(api, RobotClient)
+        api.reset(reload_scene=True, clear_estop=True)
+    yield api
+    api.close()
 
 
 @pytest.fixture
@@ -190,3 +193,10 @@ def test_realtime_watchdog_holds_position_when_commands_stop():
         assert np.abs(b - a).max() < 2e-3, "the arm must hold still once the watchdog trips"
     finally:
         driver.close()
+
+
+def test_resolver_explains_bad_names_and_targets():
+    with pytest.raises(InvalidArgument, match="unknown service 'robto' \\(did you mean 'robot'\\?\\)"):
+        resolve("robto")
+    with pytest.raises(InvalidArgument, match="expected 'local' or grpc://HOST:PORT"):
+        resolve("robot", "http://127.0.0.1:1")
