@@ -15,13 +15,20 @@ import numpy as np
 
 from sim_robot.emulator import Emulator
 from sim_robot.expert import run_episode
-from sim_robot.primitive_scenes import PrimitiveBuilder, random_scene
+from sim_robot.splits import generate
 from sim_robot.spec import ROBOT
+
+
+def _scene(objects: int):
+    """The first real-library scene with at least `objects` objects (single-unseen for 1, clutter otherwise)."""
+    if objects <= 1:
+        return generate("single-unseen", 1)[0]
+    return next(s for s in generate("unseen-objects", 50) if len(s.objects) >= objects)
 
 
 def physics_rtf(objects: int, seconds: float) -> tuple[float, float]:
     """(real-time factor under random joint motion, real-time factor of a scripted grasp + hold)."""
-    em = Emulator(random_scene(0, objects), builder=PrimitiveBuilder())
+    em = Emulator(_scene(objects))
     rng = np.random.default_rng(0)
     a = np.array(ROBOT.home)
     steps = int(seconds / ROBOT.control_period)
@@ -38,7 +45,7 @@ def physics_rtf(objects: int, seconds: float) -> tuple[float, float]:
 
 
 def render_ms(size: tuple[int, int], objects: int, n: int = 60) -> dict[str, float]:
-    em = Emulator(random_scene(0, objects), builder=PrimitiveBuilder(), camera_sizes={"head": size, "wrist": size})
+    em = Emulator(_scene(objects), camera_sizes={"head": size, "wrist": size})
     out = {}
     for cam in ("head", "wrist"):
         for kind in ("rgb", "depth", "segmentation"):

@@ -1,7 +1,11 @@
-"""Success rate of the scripted expert on random primitive scenes under the paper's 20 s hold metric.
+"""Success rate of the scripted expert on the real scene library under the paper's 20 s hold metric.
 
-    MUJOCO_GL=egl python benchmarks/expert_success.py --episodes 100 --objects 1
-    MUJOCO_GL=egl python benchmarks/expert_success.py --episodes 100 --objects 6
+    MUJOCO_GL=egl python benchmarks/expert_success.py --split single-unseen --episodes 200
+    MUJOCO_GL=egl python benchmarks/expert_success.py --split single-seen --episodes 200
+    MUJOCO_GL=egl python benchmarks/expert_success.py --split unseen-objects --episodes 200
+
+Scene i of a split is `splits.generate(split, ...)[i]` (deterministic); the expert's noise seed is i.
+`--workers 2` runs episodes in two processes (MuJoCo is single-threaded).
 """
 
 from __future__ import annotations
@@ -9,40 +13,54 @@ from __future__ import annotations
 import argparse
 import collections
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from sim_robot.emulator import Emulator
-from sim_robot.expert import run_episode
-from sim_robot.primitive_scenes import PrimitiveBuilder, random_scene
+from sim_robot.splits import SPLIT_NAMES, generate
+
+
+def _episode(args: tuple[object, int, float]) -> tuple:
+    from sim_robot.emulator import Emulator
+    from sim_robot.expert import run_episode
+
+    scene, index, hold = args
+    em = Emulator(scene)
+    res = run_episode(em, scene.target, index, hold_seconds=hold)
+    obj = scene.target_object
+    size = np.round(np.array(obj.half_extents) * 2, 3).tolist()
+    return (index, res.success, obj.name, obj.category, res.grasp_kind, size, obj.mass, len(scene.objects),
+            res.steps, res.reason)
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--episodes", type=int, default=100)
-    ap.add_argument("--objects", type=int, default=1)
-    ap.add_argument("--first-seed", type=int, default=0)
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--split", default="single-unseen", choices=SPLIT_NAMES)
+    ap.add_argument("--episodes", type=int, default=200)
+    ap.add_argument("--first", type=int, default=0, help="first scene index")
+    ap.add_argument("--seed", type=int, default=0, help="split seed")
     ap.add_argument("--hold", type=float, default=20.0)
+    ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
-    ok = 0
-    by_kind: dict[str, list[int]] = collections.defaultdict(lambda: [0, 0])
+    scenes = generate(args.split, args.first + args.episodes, args.seed)
+    jobs = [(scenes[i], i, args.hold) for i in range(args.first, args.first + args.episodes)]
+    by_cat: dict[str, list[int]] = collections.defaultdict(lambda: [0, 0])
+    ok, steps = 0, []
     t0 = time.perf_counter()
-    for seed in range(args.first_seed, args.first_seed + args.episodes):
-        scene = random_scene(seed, args.objects)
-        em = Emulator(scene, builder=PrimitiveBuilder())
-        res = run_episode(em, scene.target, seed, hold_seconds=args.hold)
-        ok += res.success
-        by_kind[res.grasp_kind][0] += res.success
-        by_kind[res.grasp_kind][1] += 1
-        if not res.success:
-            o = scene.objects[0]
-            print(f"seed {seed}: FAIL {o.shape} {np.round(np.array(o.half_extents) * 2, 3).tolist()} "
-                  f"{o.mass:.2f} kg {res.grasp_kind}: {res.reason}")
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        for index, success, name, cat, kind, size, mass, n_obj, n_steps, reason in pool.map(_episode, jobs):
+            ok += success
+            steps.append(n_steps)
+            by_cat[cat][0] += success
+            by_cat[cat][1] += 1
+            if not success:
+                print(f"scene {index}: FAIL {name} {size} {mass:.2f} kg, {n_obj} objects, {kind} grasp: {reason}",
+                      flush=True)
     dt = time.perf_counter() - t0
-    print(f"success {ok}/{args.episodes} = {ok / args.episodes:.1%} ({args.objects} objects per scene, "
-          f"{args.hold:.0f} s hold), {dt:.0f} s wall")
-    for kind, (s, n) in sorted(by_kind.items()):
-        print(f"  {kind}: {s}/{n}")
+    n = len(jobs)
+    print(f"{args.split}: success {ok}/{n} = {ok / n:.1%} ({args.hold:.0f} s hold, split seed {args.seed}, "
+          f"scenes {args.first}..{args.first + n - 1}), {np.mean(steps):.0f} control steps per grasp, {dt:.0f} s wall")
+    print("  " + ", ".join(f"{c} {s}/{k}" for c, (s, k) in sorted(by_cat.items())))
 
 
 if __name__ == "__main__":

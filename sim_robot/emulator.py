@@ -200,8 +200,11 @@ class Emulator:
         mujoco.mj_kinematics(m, d)
         lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
         for g in self.object_geoms(name):
-            centre = d.geom_xpos[g] + d.geom_xmat[g].reshape(3, 3) @ m.geom_aabb[g, :3]
-            half = np.abs(d.geom_xmat[g].reshape(3, 3)) @ m.geom_aabb[g, 3:]
+            rot = d.geom_xmat[g].reshape(3, 3)
+            centre = d.geom_xpos[g] + rot @ m.geom_aabb[g, :3]
+            half = _tight_half_extents(int(m.geom_type[g]), m.geom_size[g], rot)
+            if half is None:  # other geom types: the rotated local box (an over-estimate)
+                half = np.abs(rot) @ m.geom_aabb[g, 3:]
             lo, hi = np.minimum(lo, centre - half), np.maximum(hi, centre + half)
         return lo, hi
 
@@ -324,6 +327,24 @@ class Emulator:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _tight_half_extents(geom_type: int, size: np.ndarray, rot: np.ndarray) -> np.ndarray | None:
+    """World-axis half extents of a rotated primitive (exact, unlike rotating its local bounding box: a rolled
+    ball's box corners would put its "bottom" up to 0.7 r below the table)."""
+    t = mujoco.mjtGeom
+    if geom_type == t.mjGEOM_SPHERE:
+        return np.full(3, size[0])
+    if geom_type == t.mjGEOM_BOX:
+        return np.abs(rot) @ size
+    if geom_type == t.mjGEOM_ELLIPSOID:
+        return np.sqrt((rot**2) @ np.square(size))
+    axis = np.abs(rot[:, 2])
+    if geom_type == t.mjGEOM_CAPSULE:
+        return axis * size[1] + size[0]
+    if geom_type == t.mjGEOM_CYLINDER:
+        return axis * size[1] + size[0] * np.sqrt(np.clip(1.0 - axis**2, 0.0, 1.0))
+    return None
 
 
 def _is_descendant(m: mujoco.MjModel, body: int, ancestor: int) -> bool:

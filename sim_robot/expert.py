@@ -22,17 +22,25 @@ from sim_robot.spec import ROBOT
 _FINGER_INNER_X = 0.048
 _MAX_SQUEEZE = 0.095  # [m] widest object span the hand closes around
 SIDE_GRASP_HEIGHT = 0.11  # [m] objects at least this tall are grasped from the side
+# Round objects this wide are grasped from the side too: from the top the thumb and fingers meet them above
+# their equator and squeeze them out (measured: 0/5 top vs 2/5 side on 7.6-8.8 cm balls and fruit).
+ROUND_FAMILIES = frozenset({"sphere", "fruit"})
+ROUND_SIDE_WIDTH = 0.07  # [m] (width and height)
 LIFT = 0.25  # [m] lift of the hand after closing (the metric needs the object's bottom >= 0.10 m up)
 
 # The thumb stays half rotated until the palm is at the object: in opposition it sticks out ~8 cm.
-APPROACH_SHAPE = np.array([0.9, 0.0, 0.3, 0.3, 0.3, 0.3])
+APPROACH_SHAPE = np.array([0.9, 0.2, 0.3, 0.3, 0.3, 0.3])
 PRESHAPE = np.array([1.5, 0.2, 0.35, 0.35, 0.35, 0.35])
 CLOSED = np.array([1.55, 1.0, 1.6, 1.6, 1.6, 1.6])
 OPEN = np.array([0.8, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 # Phase lengths in control steps (20 Hz); about 75 in all, like the paper's demonstrations.
 PHASES = (("transfer", 20), ("approach", 10), ("descend", 14), ("close", 12), ("lift", 19))
-TOP_PALM_MIN_HEIGHT = 0.085  # [m] palm never lower: the curled fingers and thumb reach ~2-7 cm below it
+TOP_PALM_MIN_HEIGHT = 0.075  # [m] palm never lower: the thumb pre-flexed to 0.35 reaches ~7.4 cm below it
+_TOP_PALM_MAX_MIN = 0.085  # [m] the lowest palm height with the thumb pre-flexed only 0.2 (~8.2 cm below it)
+FLAT_HEIGHT = 0.05  # [m] top grasps of objects lower than this always use the lowest palm
+_THUMB_PRESHAPE_RANGE = (0.2, 0.35)  # thumb flexion before closing, top grasps
+_THUMB_TIP_X0, _THUMB_TIP_DX = -0.058, 0.115  # thumb tip x in the hand frame ~ X0 + DX * flexion (flexion < 0.4)
 
 
 @dataclass(frozen=True)
@@ -42,6 +50,7 @@ class GraspPlan:
     position: np.ndarray  # grasp-site target at contact [m]
     rotation: np.ndarray  # grasp-site orientation (columns: fingers, across, palm normal)
     standoff: np.ndarray  # grasp-site target before the final straight move
+    preshape: np.ndarray = field(default_factory=lambda: PRESHAPE.copy())  # hand targets at the end of descend
 
 
 def _rot_from_xz(x: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -72,7 +81,9 @@ def plan_grasp(emulator: Emulator, target: str, offset: np.ndarray | None = None
     # The squeeze direction is the object's smaller horizontal axis; fingers point away from the base.
     small, large, s_half, l_half = (ax, ay, half[0], half[1]) if half[0] <= half[1] else (ay, ax, half[1], half[0])
     down = np.array([0.0, 0.0, -1.0])
-    if height >= SIDE_GRASP_HEIGHT:
+    family = _family(emulator, target)
+    round_wide = family in ROUND_FAMILIES and 2 * s_half >= ROUND_SIDE_WIDTH and height >= ROUND_SIDE_WIDTH
+    if height >= SIDE_GRASP_HEIGHT or round_wide:
         # Palm faces the object horizontally; approach along the horizontal axis closest to radial whose
         # perpendicular span fits in the hand.
         options = [(large, s_half, l_half), (small, l_half, s_half)]
@@ -99,8 +110,17 @@ def plan_grasp(emulator: Emulator, target: str, offset: np.ndarray | None = None
         fingers = _rotate_z(fingers, yaw_noise)
         rot = _rot_from_xz(fingers, down)
         c = max(0.0, _FINGER_INNER_X - s_half - 0.006)
+        # Pre-flex the thumb as far as the object's back side allows (its tip must land behind the object):
+        # the more it is flexed, the less it hangs below the palm and the lower the palm may go, so the
+        # fingers and thumb reach below the middle of short objects instead of squeezing them out upwards.
+        back = c - s_half  # object's back side in the hand's x [m]
+        thumb_flexion = float(np.clip((back - 0.012 - _THUMB_TIP_X0) / _THUMB_TIP_DX, *_THUMB_PRESHAPE_RANGE))
+        if height < FLAT_HEIGHT:  # flat and wide (bags): the lowest palm matters more than the thumb landing
+            thumb_flexion = _THUMB_PRESHAPE_RANGE[1]
+        lo_f, hi_f = _THUMB_PRESHAPE_RANGE
+        palm_min = TOP_PALM_MIN_HEIGHT + (hi_f - thumb_flexion) / (hi_f - lo_f) * (_TOP_PALM_MAX_MIN - TOP_PALM_MIN_HEIGHT)
         top = hi[2]
-        grasp = np.array([centre[0], centre[1], max(top + 0.004, TOP_PALM_MIN_HEIGHT)]) - fingers * c
+        grasp = np.array([centre[0], centre[1], max(top + 0.004, palm_min)]) - fingers * c
         standoff = grasp + np.array([0.0, 0.0, 0.10])
         kind = "top"
     if offset is not None:
@@ -110,7 +130,18 @@ def plan_grasp(emulator: Emulator, target: str, offset: np.ndarray | None = None
     # High enough that fingers and thumb, hanging up to ~10 cm below the site while the hand turns, clear
     # every object on the way.
     hover[2] = max(standoff[2], emulator.highest_object_top() + 0.13)
-    return GraspPlan(kind=kind, position=grasp, rotation=rot, standoff=standoff, hover=hover)
+    preshape = PRESHAPE.copy()
+    if kind == "top":
+        preshape[1] = thumb_flexion
+    return GraspPlan(kind=kind, position=grasp, rotation=rot, standoff=standoff, hover=hover, preshape=preshape)
+
+
+def _family(emulator: Emulator, target: str) -> str | None:
+    """The target's shape family from the scene (None for scenes without the library's shape models)."""
+    try:
+        return str(emulator.scene.object(target).shape.family)
+    except (AttributeError, KeyError, LookupError, ValueError):
+        return None
 
 
 def _rotate_z(v: np.ndarray, angle: float) -> np.ndarray:
@@ -199,10 +230,10 @@ class Expert:
             hand_target = APPROACH_SHAPE
         elif name == "descend":
             pos, rot = p0 + s * (self.plan.position - p0), _slerp_mat(r0, self.plan.rotation, s)
-            hand_target = APPROACH_SHAPE + s * (PRESHAPE - APPROACH_SHAPE)
+            hand_target = APPROACH_SHAPE + s * (self.plan.preshape - APPROACH_SHAPE)
         elif name == "close":
             pos, rot = self.plan.position, self.plan.rotation
-            hand_target = PRESHAPE + s * (CLOSED - PRESHAPE)
+            hand_target = self.plan.preshape + s * (CLOSED - self.plan.preshape)
         else:  # lift straight up
             pos, rot = p0 + np.array([0.0, 0.0, LIFT * s]), r0
             hand_target = CLOSED

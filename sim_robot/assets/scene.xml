@@ -7,7 +7,7 @@
   <compiler angle="radian" autolimits="true"/>
   <!-- implicitfast keeps the stiff position servos stable at 2 ms; elliptic cones give a better friction
        model for multi-contact grasps than the pyramidal default. -->
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10">
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10" noslip_iterations="3">
     <flag warmstart="enable"/>
   </option>
   <size memory="20M"/>

@@ -3,24 +3,17 @@ import numpy as np
 import pytest
 
 from sim_robot.emulator import Emulator, Observation
-from sim_robot.primitive_scenes import PrimitiveBuilder, PrimitiveObject, PrimitiveScene, random_scene
+from sim_robot.splits import generate
 from sim_robot.spec import ROBOT
 from sim_robot.success import SuccessDetector, hold_test
+from sim_test_scenes import three_objects
 
 SMALL = {"head": (160, 120), "wrist": (96, 96)}
 
 
-def _scene() -> PrimitiveScene:
-    return PrimitiveScene(id="unit", target="can", objects=[
-        PrimitiveObject("can", "cylinder", (0.03, 0.05), 0.5, 0.0, mass=0.2),
-        PrimitiveObject("block", "box", (0.025, 0.04, 0.03), 0.45, 0.18, yaw=0.5, mass=0.1),
-        PrimitiveObject("ball", "sphere", (0.03,), 0.6, -0.15, mass=0.05),
-    ])
-
-
 @pytest.fixture()
 def em() -> Emulator:
-    e = Emulator(_scene(), camera_sizes=SMALL, builder=PrimitiveBuilder())
+    e = Emulator(three_objects(), camera_sizes=SMALL)
     yield e
     e.close()
 
@@ -35,7 +28,7 @@ def test_reset_state_is_home(em):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_random_controls_step_cleanly(seed):
-    em = Emulator(random_scene(seed, 6), builder=PrimitiveBuilder())
+    em = Emulator(generate("unseen-objects", seed + 1)[seed])
     rng = np.random.default_rng(seed)
     a = np.array(ROBOT.home)
     for _ in range(int(1.0 / ROBOT.control_period)):
@@ -72,7 +65,7 @@ def test_unknown_names_list_the_choices(em):
 def test_deterministic_given_seed():
     runs = []
     for _ in range(2):
-        em = Emulator(random_scene(5, 4), builder=PrimitiveBuilder(), seed=3)
+        em = Emulator(generate("train", 6)[5], seed=3)
         rng = np.random.default_rng(0)
         a = np.array(ROBOT.home)
         for _ in range(10):
