@@ -1,0 +1,86 @@
+"""Demonstration collection speed and size: demos recorded per minute and bytes on disk per episode.
+
+    MUJOCO_GL=egl python benchmarks/bench_collect.py [--episodes 12] [--split train]
+    MUJOCO_GL=egl python benchmarks/bench_collect.py --primitive   # stand-in scenes, without the scene library
+
+Runs `sim_robot.recorder.collect` into a temporary directory for 1 and 2 workers at the default (640x480) and
+a smaller (320x240) recording resolution, with the paper's 20-s hold test. Target (brief): 1,000 demos in
+30 min on 2 cores, i.e. >= 33/min. Plain timers; demos/min counts kept demonstrations over total wall time
+(failed attempts included in the time), per-attempt figures are medians.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import tempfile
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from sim_robot.dataset import Dataset  # noqa: E402
+from sim_robot.recorder import collect, parse_resolution  # noqa: E402
+
+TARGET_PER_MIN = 1000 / 30
+
+
+def run(args: argparse.Namespace, workers: int, resolution: tuple[int, int]) -> dict[str, float]:
+    kwargs: dict = {}
+    if args.primitive:
+        from sim_robot.primitive_scenes import PrimitiveBuilder, random_scene
+
+        kwargs = {"scenes": [random_scene(s, args.objects) for s in range(args.seed, args.seed + 200)],
+                  "builder": PrimitiveBuilder()}
+    else:
+        kwargs = {"split": args.split}
+    out = tempfile.mkdtemp(prefix="bench_collect_")
+    try:
+        t0 = time.perf_counter()
+        report = collect(out, args.episodes, seed=args.seed, workers=workers, resolution=resolution,
+                         progress=False, **kwargs)
+        wall = time.perf_counter() - t0
+        ds = Dataset(out)
+        sizes = []
+        for ep in ds:
+            sizes.append(sum(f.stat().st_size for f in ep.path.rglob("*") if f.is_file()))
+        return {
+            "demos_per_min": 60 * report.new_episodes / wall,
+            "wall_s": wall,
+            "episodes": report.new_episodes,
+            "failures": report.new_failures,
+            "median_bytes": statistics.median(sizes),
+            "bytes_per_step": statistics.median(s / e.steps for s, e in zip(sizes, ds.episodes)),
+            "total_bytes": report.disk_bytes,
+        }
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--episodes", type=int, default=12, help="kept demonstrations per configuration")
+    ap.add_argument("--split", default="train")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--primitive", action="store_true", help="primitive stand-in scenes instead of the split")
+    ap.add_argument("--objects", type=int, default=3, help="objects per primitive scene")
+    ap.add_argument("--resolutions", nargs="+", default=["640x480", "320x240"])
+    ap.add_argument("--workers", nargs="+", type=int, default=[1, 2])
+    args = ap.parse_args()
+    source = f"primitive scenes ({args.objects} objects)" if args.primitive else f"split {args.split!r}"
+    print(f"collect {args.episodes} demos per configuration from {source}, seed {args.seed}, "
+          f"{os.cpu_count()} CPUs, target >= {TARGET_PER_MIN:.0f} demos/min")
+    for res_text in args.resolutions:
+        res = parse_resolution(res_text)
+        for workers in args.workers:
+            r = run(args, workers, res)
+            print(f"{res_text:>8} workers={workers}: {r['demos_per_min']:5.1f} demos/min "
+                  f"({r['episodes']} kept, {r['failures']} failed, {r['wall_s']:.0f} s); "
+                  f"{r['median_bytes'] / 1e6:.2f} MB/episode median ({r['bytes_per_step'] / 1e3:.0f} kB/step); "
+                  f"1,000 demos ~ {1000 * r['median_bytes'] / 1e9:.1f} GB, "
+                  f"~ {1000 / r['demos_per_min']:.0f} min", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,97 @@
+"""`dexgrasp collect ...` and `dexgrasp eval grasp ...`: record demonstrations, evaluate grasp policies."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from dexgrasp_client.errors import InvalidArgument
+
+
+def _collect(args: argparse.Namespace) -> int:
+    from sim_robot.dataset import DatasetError
+    from sim_robot.recorder import collect, parse_resolution
+
+    try:
+        report = collect(args.out, args.episodes, split=args.split, seed=args.seed, workers=args.workers,
+                         resolution=parse_resolution(args.resolution), progress=not args.quiet)
+    except (DatasetError, ValueError) as exc:
+        # e.g. resuming a dataset recorded with other arguments: a usage error, not a crash.
+        raise InvalidArgument(str(exc)) from exc
+    print(f"{report.path}: {report.episodes} demonstrations ({report.new_episodes} new, "
+          f"{report.new_failures} failed attempts skipped, {report.failures} in all), "
+          f"{report.disk_bytes / 1e6:.1f} MB, {report.demos_per_min:.1f} demos/min")
+    return 0
+
+
+def _eval_grasp(args: argparse.Namespace) -> int:
+    from sim_robot.evaluation import evaluate_grasp
+    from sim_robot.recorder import parse_resolution
+
+    from sim_robot.scene_errors import SceneError
+
+    scenes = None
+    try:
+        if args.scenes:
+            from sim_robot.scene import load_scenes
+
+            scenes = load_scenes(args.scenes)
+        elif args.episodes is None:
+            raise InvalidArgument("--episodes is required with --split")
+        results = evaluate_grasp(
+            args.policy, split=None if scenes is not None else args.split, scenes=scenes, episodes=args.episodes,
+            seed=args.seed, workers=args.workers, attempts=args.attempts, max_steps=args.max_steps,
+            hold_seconds=args.hold, resolution=parse_resolution(args.resolution) if args.resolution else None,
+        )
+    except (SceneError, ValueError, OSError) as exc:
+        raise InvalidArgument(str(exc)) from exc
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=1) + "\n")
+    agg = results["aggregated"]
+    at = ", ".join(f"@{k} {v:.1%}" for k, v in agg["success_at"].items())
+    print(f"{args.policy}: {agg['successes']}/{agg['episodes']} episodes succeeded ({at})")
+    for cond, row in agg["per_condition"].items():
+        print(f"  {cond:<28} {row['successes']}/{row['episodes']}  "
+              + ", ".join(f"@{k} {v:.1%}" for k, v in row["success_at"].items()))
+    print(f"wrote {out}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """`dexgrasp collect`."""
+    from sim_robot.dataset import DEFAULT_RESOLUTION
+    from sim_robot.splits import SPLIT_NAMES
+
+    default_res = f"{DEFAULT_RESOLUTION[0]}x{DEFAULT_RESOLUTION[1]}"
+    p = sub.add_parser("collect", help="record scripted-expert demonstrations into a dataset (resumable)")
+    p.add_argument("--episodes", type=int, required=True, help="successful demonstrations the dataset should hold")
+    p.add_argument("--split", required=True, choices=list(SPLIT_NAMES))
+    p.add_argument("--out", required=True, help="dataset directory (created, or resumed when it exists)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=1, help="parallel worker processes")
+    p.add_argument("--resolution", default=default_res, help=f"recording size WxH of both cameras ({default_res})")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_collect)
+
+
+def register_eval(ev: argparse._SubParsersAction) -> None:
+    """`dexgrasp eval grasp`; `ev` is the `eval` group's subparsers."""
+    from sim_robot.evaluation import DEFAULT_ATTEMPTS, DEFAULT_MAX_STEPS, POLICIES
+    from sim_robot.splits import SPLIT_NAMES
+
+    p = ev.add_parser("grasp", help="grasp success under the paper's metric, success@1/@2/@3 per condition")
+    p.add_argument("--policy", default="expert", choices=sorted(POLICIES))
+    source = p.add_mutually_exclusive_group(required=True)
+    source.add_argument("--split", choices=list(SPLIT_NAMES))
+    source.add_argument("--scenes", help="a scene file (.json/.yaml, one scene or a list) instead of a split")
+    p.add_argument("--episodes", type=int, help="episodes (required with --split; default: every scene of --scenes)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="results JSON file")
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--attempts", type=int, default=DEFAULT_ATTEMPTS, help="tries per episode (success@1..N)")
+    p.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS, help="control steps per attempt")
+    p.add_argument("--hold", type=float, default=None, help="hold time in seconds (default: the paper's 20 s)")
+    p.add_argument("--resolution", default=None, help="camera size WxH for policies that observe images")
+    p.set_defaults(func=_eval_grasp)

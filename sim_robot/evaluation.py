@@ -1,0 +1,343 @@
+"""Grasp evaluation under the paper's protocol: success@1/@2/@3 per condition (paper §5.1, Table 1).
+
+Each episode is one scene with one named target. An attempt runs the policy until it says it is done, the
+target has been lifted for a moment, or a step limit; then the paper's metric decides it (lowest point ≥ 10 cm
+above the table, held 20 s of simulated time with the last action, `sim_robot.success`). A failed attempt resets
+the robot (objects stay where they ended up, as on the real robot) and retries, up to `attempts` times.
+
+Episodes of a worker advance in lockstep, one control step each per tick, so a learned policy can later batch
+its inference across episodes. Policies plug in through the small `Policy` interface and `register_policy`;
+the scripted expert is built in. Rendering happens only for what a policy says it observes.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from sim_robot.recorder import SceneSource, derive_seed
+
+if TYPE_CHECKING:
+    from sim_robot.emulator import Emulator
+
+DEFAULT_ATTEMPTS = 3  # the paper reports Ours@1, @2, @3
+DEFAULT_MAX_STEPS = 200  # control steps per attempt (10 s at 20 Hz; a grasp takes about 6 s in the paper)
+LIFT_SETTLE_STEPS = 10  # a policy without its own `done` ends an attempt after the target is up this long
+DEFAULT_LOCKSTEP = 8  # episodes a worker advances together
+OBSERVABLE = ("head", "wrist", "mask")
+
+
+@dataclass(frozen=True)
+class PolicyObservation:
+    """What a policy sees at one control step; images only when the policy observes them."""
+
+    state: np.ndarray  # (13,) measured joint values
+    time: float  # simulated time since the attempt started [s]
+    head: np.ndarray | None = None  # uint8 H x W x 3
+    wrist: np.ndarray | None = None  # uint8 H x W x 3
+    mask: np.ndarray | None = None  # bool H x W, ground-truth target mask in the head image
+
+
+class Policy:
+    """The interface a grasp policy implements. Subclass it (or duck-type the same members).
+
+    `observes` names what `act` needs among "head", "wrist", "mask"; nothing else is rendered. `done` may be
+    None (no opinion: the evaluator ends the attempt once the target is lifted) or a bool.
+    """
+
+    observes: frozenset[str] = frozenset()
+
+    def reset(self, emulator: "Emulator", target: str) -> None:
+        """Start an attempt on `target`; called after every robot reset, before the first `act`."""
+
+    def act(self, observation: PolicyObservation) -> np.ndarray:
+        raise NotImplementedError
+
+    @property
+    def done(self) -> bool | None:
+        return None
+
+
+class ExpertPolicy(Policy):
+    """The privileged scripted expert (reads the emulator directly, so it observes no images)."""
+
+    def __init__(self, seed: int = 0) -> None:
+        self.seed = seed
+        self._attempt = 0
+        self._expert: Any = None
+
+    def reset(self, emulator: "Emulator", target: str) -> None:
+        from sim_robot.expert import Expert
+
+        # A fresh noise draw per attempt, else a retry on an unchanged scene repeats the same failure.
+        self._expert = Expert(emulator, target, seed=derive_seed(self.seed, self._attempt))
+        self._attempt += 1
+
+    def act(self, observation: PolicyObservation) -> np.ndarray:
+        return self._expert.act(observation)
+
+    @property
+    def done(self) -> bool:
+        return bool(self._expert is not None and self._expert.done)
+
+
+class HoldStillPolicy(Policy):
+    """Keeps the robot where it is: a baseline that must score zero (and a test fixture)."""
+
+    def reset(self, emulator: "Emulator", target: str) -> None:
+        self._hold = emulator.state()
+
+    def act(self, observation: PolicyObservation) -> np.ndarray:
+        return self._hold
+
+
+PolicyFactory = Callable[[int], Policy]  # seed -> a policy for one episode
+POLICIES: dict[str, PolicyFactory] = {"expert": ExpertPolicy, "hold-still": lambda seed: HoldStillPolicy()}
+
+
+def register_policy(name: str, factory: PolicyFactory) -> None:
+    """Make `name` usable as `evaluate_grasp(policy=name)` and `dexgrasp eval grasp --policy name`.
+
+    Register at import time of the module that defines the policy: spawned workers resolve names afresh.
+    """
+    POLICIES[name] = factory
+
+
+def _factory(policy: str | PolicyFactory) -> PolicyFactory:
+    if callable(policy):
+        return policy
+    try:
+        return POLICIES[policy]
+    except KeyError:
+        raise ValueError(f"unknown policy {policy!r}; available: {sorted(POLICIES)}") from None
+
+
+def condition_of(scene: Any) -> str:
+    """The evaluation condition a scene tests: its unseen background or lighting, else its split."""
+    from sim_robot.backgrounds import TRAIN_BACKGROUND
+    from sim_robot.lighting import TRAIN_LIGHTING
+
+    background = getattr(scene, "background", TRAIN_BACKGROUND)
+    lighting = getattr(scene, "lighting", TRAIN_LIGHTING)
+    if background != TRAIN_BACKGROUND:
+        return f"background:{background}"
+    if lighting != TRAIN_LIGHTING:
+        return f"lighting:{lighting}"
+    return str(getattr(scene, "split", "custom"))
+
+
+# ------------------------------------------------------------------------------------------- one episode
+@dataclass(frozen=True)
+class EvalSettings:
+    attempts: int = DEFAULT_ATTEMPTS
+    max_steps: int = DEFAULT_MAX_STEPS
+    hold_seconds: float | None = None  # None: the paper's 20 s
+    resolution: tuple[int, int] | None = None  # camera size for observing policies; None: the spec's
+
+
+class _EpisodeRun:
+    """One episode's emulator, policy and attempt bookkeeping inside a lockstep group."""
+
+    def __init__(self, index: int, attempt: Any, factory: PolicyFactory, settings: EvalSettings,
+                 builder: Any) -> None:
+        from sim_robot.emulator import Emulator
+        from sim_robot.success import LIFT_HEIGHT
+
+        t0 = time.perf_counter()
+        self.index, self.spec, self.settings = index, attempt, settings
+        sizes = None if settings.resolution is None else {"head": settings.resolution, "wrist": settings.resolution}
+        self.em = Emulator(attempt.scene, camera_sizes=sizes, seed=attempt.seed, builder=builder)
+        self.policy = factory(attempt.seed)
+        unknown = set(self.policy.observes) - set(OBSERVABLE)
+        if unknown:
+            raise ValueError(f"policy observes {sorted(unknown)}; observable: {OBSERVABLE}")
+        self.lift_height = LIFT_HEIGHT
+        self.attempts_made = 0
+        self.sim_time = 0.0
+        self.success = False
+        self.finished = False
+        self.reasons: list[str] = []
+        self._start_attempt()
+        self.wall_s = time.perf_counter() - t0
+
+    def _start_attempt(self) -> None:
+        self.attempts_made += 1
+        self.steps = 0
+        self.lifted_for = 0
+        self.last_action = self.em.state()
+        self.policy.reset(self.em, self.spec.target)
+
+    def _observe(self) -> PolicyObservation:
+        want = self.policy.observes
+        return PolicyObservation(
+            state=self.em.state(), time=self.em.sim_time,
+            head=self.em.render("head") if "head" in want else None,
+            wrist=self.em.render("wrist") if "wrist" in want else None,
+            mask=self.em.object_mask(self.spec.target, "head") if "mask" in want else None,
+        )
+
+    def tick(self) -> None:
+        """One control step of the current attempt; ends and judges the attempt when it is over."""
+        t0 = time.perf_counter()
+        action = np.asarray(self.policy.act(self._observe()), dtype=np.float64)
+        self.em.step(action)
+        self.last_action = action
+        self.steps += 1
+        done = self.policy.done
+        if done is None:
+            truth = self.em.ground_truth()[self.spec.target]
+            up = truth.bottom_height >= self.lift_height and not truth.on_table
+            self.lifted_for = self.lifted_for + 1 if up else 0
+            done = self.lifted_for >= LIFT_SETTLE_STEPS
+        if done or self.steps >= self.settings.max_steps:
+            self._judge()
+        self.wall_s += time.perf_counter() - t0
+
+    def _judge(self) -> None:
+        from sim_robot.success import HOLD_SECONDS, hold_test
+
+        hold = HOLD_SECONDS if self.settings.hold_seconds is None else self.settings.hold_seconds
+        ok, reason = hold_test(self.em, self.spec.target, self.last_action, seconds=hold)
+        self.sim_time += self.em.sim_time
+        self.reasons.append(reason)
+        if ok or self.attempts_made >= self.settings.attempts:
+            self.success, self.finished = ok, True
+            self.em.close()
+            return
+        self._reset_robot()
+        self._start_attempt()
+
+    def _reset_robot(self) -> None:
+        # The emulator has no robot-only reset: reset everything, then put every object back where the failed
+        # attempt left it (at rest), so a retry faces the scene as the attempt left it.
+        poses = {name: self.em.object_pose(name) for name in self.em.object_names}
+        self.em.reset(derive_seed(self.spec.seed, self.attempts_made))
+        for name, (pos, quat) in poses.items():
+            self.em.set_object_pose(name, pos, quat)
+
+    def result(self) -> dict[str, Any]:
+        scene = self.spec.scene
+        return {
+            "index": self.index,
+            "scene_id": str(getattr(scene, "id", self.index)),
+            "split": str(getattr(scene, "split", "custom")),
+            "condition": condition_of(scene),
+            "background": getattr(scene, "background", None),
+            "lighting": getattr(scene, "lighting", None),
+            "target": self.spec.target,
+            "success": bool(self.success),
+            "attempts": self.attempts_made,
+            "reasons": list(self.reasons),
+            "sim_time_s": round(self.sim_time, 3),
+            "wall_time_s": round(self.wall_s, 3),
+        }
+
+
+def _run_group(indices: Sequence[int], attempts: Sequence[Any], policy: str | PolicyFactory,
+               settings: EvalSettings, builder: Any, lockstep: int) -> list[dict[str, Any]]:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    factory = _factory(policy)
+    results = []
+    for start in range(0, len(indices), lockstep):
+        runs = [_EpisodeRun(i, a, factory, settings, builder)
+                for i, a in zip(indices[start:start + lockstep], attempts[start:start + lockstep])]
+        active = list(runs)
+        while active:
+            for run in active:
+                run.tick()
+            active = [r for r in active if not r.finished]
+        results.extend(r.result() for r in runs)
+    return results
+
+
+def _run_group_job(job: tuple) -> list[dict[str, Any]]:
+    return _run_group(*job)
+
+
+# ------------------------------------------------------------------------------------------------ aggregate
+def _rates(rows: list[dict[str, Any]], attempts: int) -> dict[str, Any]:
+    n = len(rows)
+    at = {str(k): (sum(r["success"] and r["attempts"] <= k for r in rows) / n if n else 0.0)
+          for k in range(1, attempts + 1)}
+    return {"episodes": n, "successes": sum(r["success"] for r in rows),
+            "success_rate": at[str(attempts)] if n else 0.0, "success_at": at,
+            "mean_attempts": (sum(r["attempts"] for r in rows) / n) if n else 0.0}
+
+
+def aggregate(per_episode: list[dict[str, Any]], attempts: int) -> dict[str, Any]:
+    """Overall and per-condition success rates; success_at[k] counts successes within k attempts."""
+    conditions: dict[str, list[dict[str, Any]]] = {}
+    for row in per_episode:
+        conditions.setdefault(row["condition"], []).append(row)
+    out = _rates(per_episode, attempts)
+    out["per_condition"] = {c: _rates(rows, attempts) for c, rows in sorted(conditions.items())}
+    return out
+
+
+def evaluate_grasp(
+    policy: str | PolicyFactory = "expert",
+    split: str | None = None,
+    scenes: Sequence[Any] | None = None,
+    episodes: int | None = None,
+    seed: int = 0,
+    workers: int = 1,
+    *,
+    attempts: int = DEFAULT_ATTEMPTS,
+    max_steps: int = DEFAULT_MAX_STEPS,
+    hold_seconds: float | None = None,
+    resolution: tuple[int, int] | None = None,
+    lockstep: int = DEFAULT_LOCKSTEP,
+    builder: Any = None,
+) -> dict[str, Any]:
+    """Evaluate a grasp policy on `episodes` scenes of `split` (or on `scenes`, cycled); JSON-able results.
+
+    `policy` is a registered name or a factory `seed -> Policy` (picklable when `workers > 1`).
+    """
+    if attempts < 1:
+        raise ValueError(f"attempts must be >= 1, got {attempts}")
+    if workers < 1 or lockstep < 1 or max_steps < 1:
+        raise ValueError(f"workers, lockstep and max_steps must be >= 1, got {workers}, {lockstep}, {max_steps}")
+    _factory(policy)  # fail on an unknown name before any work starts
+    source = SceneSource(split, seed, scenes)
+    if episodes is None:
+        if scenes is None:
+            raise ValueError("episodes is required with a split")
+        episodes = len(scenes)
+    settings = EvalSettings(attempts=attempts, max_steps=max_steps, hold_seconds=hold_seconds,
+                            resolution=None if resolution is None else (int(resolution[0]), int(resolution[1])))
+    specs = [source.attempt(k) for k in range(episodes)]
+    t0 = time.perf_counter()
+    if workers == 1 or episodes <= 1:
+        rows = _run_group(list(range(episodes)), specs, policy, settings, builder, lockstep)
+    else:
+        # Interleaved shares balance the conditions (splits cycle through them scene by scene).
+        shares = [list(range(w, episodes, workers)) for w in range(workers)]
+        jobs = [(idx, [specs[i] for i in idx], policy, settings, builder, lockstep) for idx in shares if idx]
+        with mp.get_context("spawn").Pool(len(jobs)) as pool:
+            rows = [row for part in pool.map(_run_group_job, jobs) for row in part]
+    rows.sort(key=lambda r: r["index"])
+    policy_name = policy if isinstance(policy, str) else getattr(policy, "__name__", type(policy).__name__)
+    return {
+        "benchmark": "grasp",
+        "policy": policy_name,
+        "source": source.describe(),
+        "seed": seed,
+        "attempts": attempts,
+        "max_steps": max_steps,
+        "hold_seconds": settings.hold_seconds if settings.hold_seconds is not None else _hold_default(),
+        "wall_time_s": round(time.perf_counter() - t0, 3),
+        "aggregated": aggregate(rows, attempts),
+        "per_episode": rows,
+    }
+
+
+def _hold_default() -> float:
+    from sim_robot.success import HOLD_SECONDS
+
+    return HOLD_SECONDS

@@ -1,0 +1,281 @@
+"""Demonstration collection: the scripted expert on a split's scenes, recorded into a dataset (paper §4.2).
+
+Attempt k of a collection is fully determined by (split or scene list, seed, k): its scene, target and noise
+seed are derived from them, never from what ran before, so a rerun with the same arguments skips the attempts
+the manifest already accounts for (kept episodes and noted failures) and continues with the same sequence.
+Results are committed strictly in attempt order, also with parallel workers, which keeps the dataset identical
+to a serial run. Only successful demonstrations (the paper's 20-s hold) are kept, like the paper's inspected
+demonstrations; failures are counted in the manifest.
+
+This module imports the emulator lazily so that spawned workers can set up rendering before mujoco loads.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing as mp
+import os
+import time
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim_robot.dataset import DEFAULT_RESOLUTION, DatasetWriter, EpisodeData, write_episode
+
+SCENE_BLOCK = 64  # scenes of a split generated at least at a time
+EXPERT_NAME = "scripted-expert-v1"  # recorded in the manifest: a changed expert must not extend old data
+MAX_FAILURE_RATIO = 1.0  # give up once failures exceed this times the episodes asked for (plus a margin)
+_FAILURE_MARGIN = 20
+
+
+def derive_seed(*parts: int) -> int:
+    """A 31-bit seed from integers; stable across platforms and Python versions (unlike hash())."""
+    return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1)[0] & 0x7FFFFFFF)
+
+
+def scene_to_json(scene: Any) -> dict[str, Any]:
+    """Scene file data for a library `Scene` (pydantic) or a test stand-in dataclass."""
+    if hasattr(scene, "model_dump"):
+        return scene.model_dump(mode="json")
+    if dataclasses.is_dataclass(scene):
+        return dataclasses.asdict(scene)
+    raise TypeError(f"cannot serialise scene of type {type(scene).__name__}; expected a sim_robot.scene.Scene")
+
+
+def parse_resolution(text: str) -> tuple[int, int]:
+    """'640x480' -> (640, 480)."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"resolution must look like 640x480, got {text!r}") from None
+    if w < 16 or h < 16:
+        raise ValueError(f"resolution {text!r} is too small (at least 16x16)")
+    return w, h
+
+
+@dataclass(frozen=True)
+class Attempt:
+    index: int
+    scene: Any
+    target: str
+    seed: int
+
+
+class SceneSource:
+    """Attempt k -> (scene, target, seed): deterministic, and cheap to evaluate for any k."""
+
+    def __init__(self, split: str | None, seed: int, scenes: Sequence[Any] | None = None) -> None:
+        if (split is None) == (scenes is None):
+            raise ValueError("give either a split name or a list of scenes")
+        if scenes is not None and not scenes:
+            raise ValueError("the scene list is empty")
+        self.split = split
+        self.seed = seed
+        self._scenes = list(scenes) if scenes is not None else None
+        self._split_scenes: list[Any] = []
+
+    def describe(self) -> dict[str, Any]:
+        if self._scenes is not None:
+            return {"scenes": [getattr(s, "id", str(i)) for i, s in enumerate(self._scenes)]}
+        return {"split": self.split, "scene_order": "split index = attempt index"}
+
+    def scene(self, k: int) -> Any:
+        if self._scenes is not None:
+            return self._scenes[k % len(self._scenes)]
+        if k >= len(self._split_scenes):
+            from sim_robot.splits import generate
+
+            # generate() is prefix-stable (scene i depends on (split, seed, i) only), so attempt k gets the
+            # split's scene k and the targets cycle through the object pool as the split intends. Growing
+            # geometrically keeps regeneration cheap.
+            self._split_scenes = generate(self.split, max(k + 1, 2 * len(self._split_scenes), SCENE_BLOCK),
+                                          self.seed)
+        return self._split_scenes[k]
+
+    def attempt(self, k: int) -> Attempt:
+        scene = self.scene(k)
+        seed = derive_seed(self.seed, k, 1)
+        target = getattr(scene, "target", None)
+        if target is None:
+            names = [o.name for o in scene.objects]
+            if not names:
+                raise ValueError(f"scene {getattr(scene, 'id', '?')!r} has no objects to grasp")
+            target = names[np.random.default_rng(seed).integers(len(names))]
+        return Attempt(index=k, scene=scene, target=target, seed=seed)
+
+
+@dataclass
+class CollectReport:
+    path: str
+    episodes: int  # kept demonstrations in the dataset now
+    new_episodes: int
+    failures: int  # failed attempts noted in the dataset now
+    new_failures: int
+    wall_s: float
+    disk_bytes: int
+
+    @property
+    def demos_per_min(self) -> float:
+        return 60.0 * self.new_episodes / self.wall_s if self.wall_s > 0 else 0.0
+
+
+# ---------------------------------------------------------------------------------------------- one attempt
+def _init_worker() -> None:
+    # Headless rendering; must happen before mujoco is imported in this process.
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def record_attempt(
+    attempt: Attempt,
+    resolution: tuple[int, int],
+    staged: str | None,
+    *,
+    hold_seconds: float,
+    builder: Any = None,
+) -> dict[str, Any]:
+    """Run the expert once with recording; on success write the episode to `staged`. Returns a summary."""
+    _init_worker()
+    from sim_robot.emulator import Emulator
+    from sim_robot.expert import Expert
+    from sim_robot.success import hold_test
+
+    t0 = time.perf_counter()
+    sizes = {"head": tuple(resolution), "wrist": tuple(resolution)}
+    scene_id = str(getattr(attempt.scene, "id", attempt.index))
+    split = str(getattr(attempt.scene, "split", ""))
+    summary: dict[str, Any] = {"attempt": attempt.index, "scene_id": scene_id, "split": split,
+                               "target": attempt.target, "seed": attempt.seed}
+    with Emulator(attempt.scene, camera_sizes=sizes, seed=attempt.seed, builder=builder) as em:
+        # Pass 1, physics only: the expert and the paper's hold test decide whether the attempt is kept.
+        # Rendering is most of an attempt's cost, so failures (often a third or more) never pay for it.
+        expert = Expert(em, attempt.target, seed=attempt.seed)
+        states, actions = [], []
+        while not expert.done:
+            states.append(em.state())
+            a = expert.act()
+            actions.append(a)
+            em.step(a)
+        ok, reason = hold_test(em, attempt.target, actions[-1], seconds=hold_seconds)
+        summary.update(success=ok, reason=reason, steps=len(actions), grasp=expert.plan.kind)
+        if ok and staged is not None:
+            # Pass 2: replay the same actions from the same reset with rendering. MuJoCo is deterministic,
+            # so this is the kept rollout; the state check proves it.
+            em.reset(attempt.seed)
+            heads, wrists, masks = [], [], []
+            for t, a in enumerate(actions):
+                if not np.array_equal(em.state(), states[t]):
+                    raise RuntimeError(f"scene {scene_id!r} attempt {attempt.index}: replay diverged at step {t}; "
+                                       "the emulator is not deterministic, recording would not match its test")
+                # Observation first, then the action that answers it: (o_t, a_t) as the controller learns them.
+                heads.append(em.render("head"))
+                wrists.append(em.render("wrist"))
+                masks.append(em.object_mask(attempt.target, "head"))
+                em.step(a)
+            data = EpisodeData(
+                head=np.stack(heads), wrist=np.stack(wrists), state=np.stack(states), action=np.stack(actions),
+                mask=np.stack(masks), scene=scene_to_json(attempt.scene), scene_id=scene_id, split=split,
+                target=attempt.target, success=True,
+                extra={"attempt": attempt.index, "seed": attempt.seed, "grasp": expert.plan.kind},
+            )
+            if data.camera_sizes != sizes:
+                raise RuntimeError(f"scene {scene_id!r}: rendered {data.camera_sizes}, asked for {sizes} "
+                                   "(does the scene override camera sizes?)")
+            write_episode(staged, data)
+            summary["staged"] = staged
+    summary["wall_s"] = time.perf_counter() - t0
+    return summary
+
+
+def _record_job(job: tuple) -> dict[str, Any]:
+    attempt, resolution, staged, hold_seconds, builder = job
+    return record_attempt(attempt, resolution, staged, hold_seconds=hold_seconds, builder=builder)
+
+
+# ------------------------------------------------------------------------------------------------ collecting
+def collect(
+    out_dir: str | Path,
+    episodes: int,
+    split: str | None = None,
+    seed: int = 0,
+    workers: int = 1,
+    resolution: tuple[int, int] = DEFAULT_RESOLUTION,
+    progress: bool = True,
+    *,
+    scenes: Sequence[Any] | None = None,
+    hold_seconds: float | None = None,
+    builder: Any = None,
+) -> CollectReport:
+    """Record until the dataset at `out_dir` holds `episodes` successful demonstrations.
+
+    `split` names a split of `sim_robot.splits` (or pass `scenes`, a list cycled through). Rerunning with the
+    same arguments resumes; a larger `episodes` extends the dataset with the same sequence. `builder` is for
+    tests (the primitive stand-in scene builder); it must be picklable when `workers > 1`.
+    """
+    from sim_robot.success import HOLD_SECONDS
+
+    if episodes < 0:
+        raise ValueError(f"episodes must be >= 0, got {episodes}")
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    hold = HOLD_SECONDS if hold_seconds is None else float(hold_seconds)
+    resolution = (int(resolution[0]), int(resolution[1]))
+    source = SceneSource(split, seed, scenes)
+    collection = {"expert": EXPERT_NAME, **source.describe(), "seed": seed, "hold_seconds": hold,
+                  "resolution": list(resolution)}
+    if builder is not None:
+        collection["builder"] = f"{type(builder).__module__}.{type(builder).__qualname__}"
+    t0 = time.perf_counter()
+    writer = DatasetWriter(out_dir, camera_sizes={"head": resolution, "wrist": resolution}, collection=collection)
+    try:
+        start_eps, start_fail = len(writer.episodes), len(writer.failures)
+        done = {e.extra.get("attempt") for e in writer.episodes} | {f.get("attempt") for f in writer.failures}
+        next_k = len(done)
+        if done != set(range(next_k)):
+            raise RuntimeError(f"{out_dir}: recorded attempts are not a prefix 0..{next_k - 1}: the manifest was "
+                               "edited or written by another tool")
+        max_failures = int(MAX_FAILURE_RATIO * episodes) + _FAILURE_MARGIN
+        from tqdm import tqdm
+
+        bar = tqdm(total=episodes, initial=min(start_eps, episodes), desc="collect", unit="demo",
+                   disable=not progress, dynamic_ncols=True)
+
+        def handle(result: dict[str, Any]) -> None:
+            if result["success"]:
+                writer.commit(result["staged"])
+                bar.update(1)
+            else:
+                writer.record_failure({k: result[k] for k in ("attempt", "scene_id", "target", "seed", "reason")})
+                bar.set_postfix(failed=len(writer.failures))
+                if len(writer.failures) - start_fail > max_failures:
+                    raise RuntimeError(f"{len(writer.failures) - start_fail} failed attempts for {episodes} "
+                                       f"episodes of {source.describe()}: is the expert broken on these scenes? "
+                                       f"last: {result['scene_id']}: {result['reason']}")
+
+        def job(k: int) -> tuple:
+            return (source.attempt(k), resolution, str(writer.staging_dir()), hold, builder)
+
+        if workers == 1:
+            while len(writer.episodes) < episodes:
+                handle(_record_job(job(next_k)))
+                next_k += 1
+        else:
+            ctx = mp.get_context("spawn")
+            with ctx.Pool(workers, initializer=_init_worker) as pool:
+                inflight: deque = deque()
+                while len(writer.episodes) < episodes:
+                    # Never more in flight than could still be needed, so nothing past the target is recorded.
+                    while len(inflight) < 2 * workers and len(writer.episodes) + len(inflight) < episodes:
+                        inflight.append(pool.apply_async(_record_job, (job(next_k),)))
+                        next_k += 1
+                    handle(inflight.popleft().get())
+        bar.close()
+        return CollectReport(path=str(out_dir), episodes=len(writer.episodes),
+                             new_episodes=len(writer.episodes) - start_eps, failures=len(writer.failures),
+                             new_failures=len(writer.failures) - start_fail, wall_s=time.perf_counter() - t0,
+                             disk_bytes=sum(f.stat().st_size for f in Path(out_dir).rglob("*") if f.is_file()))
+    finally:
+        writer.close()

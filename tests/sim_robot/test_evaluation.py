@@ -1,0 +1,114 @@
+import json
+
+import pytest
+
+from sim_robot.evaluation import Policy, aggregate, evaluate_grasp, register_policy
+from sim_robot.primitive_scenes import PrimitiveBuilder, PrimitiveObject, PrimitiveScene
+
+HOLD = 1.0  # [s] short hold keeps the tests fast; the metric code path is the paper's
+
+BOX = PrimitiveObject("box", "box", (0.025, 0.05, 0.04), 0.45, -0.1, yaw=0.4, mass=0.15)
+SCENES = [PrimitiveScene(id="fixed-box", objects=[BOX], target="box")]
+
+HANDMADE = [{
+    "id": "handmade-red-box",
+    "split": "custom",
+    "background": "black_mouse_pad",
+    "objects": [{
+        "name": "red_box", "category": "box", "shape": {"family": "box", "size": [0.05, 0.09, 0.07]},
+        "color": [0.85, 0.12, 0.1, 1.0], "color_name": "red", "mass": 0.15, "pose": {"x": 0.48, "y": -0.05},
+    }],
+    "target": "red_box",
+}]
+
+
+def _check_structure(result, episodes, attempts):
+    json.dumps(result)  # JSON-able
+    assert len(result["per_episode"]) == episodes
+    for row in result["per_episode"]:
+        assert {"scene_id", "condition", "target", "success", "attempts", "sim_time_s", "wall_time_s"} <= set(row)
+        assert 1 <= row["attempts"] <= attempts
+    agg = result["aggregated"]
+    assert agg["episodes"] == episodes and set(agg["success_at"]) == {str(k) for k in range(1, attempts + 1)}
+    assert agg["success_rate"] == agg["success_at"][str(attempts)]
+    assert sum(c["episodes"] for c in agg["per_condition"].values()) == episodes
+
+
+def test_expert_succeeds_first_try():
+    result = evaluate_grasp("expert", scenes=SCENES, hold_seconds=HOLD, builder=PrimitiveBuilder())
+    _check_structure(result, 1, 3)
+    row = result["per_episode"][0]
+    assert row["success"] and row["attempts"] == 1 and row["sim_time_s"] >= HOLD, row
+    assert result["aggregated"]["success_at"] == {"1": 1.0, "2": 1.0, "3": 1.0}
+
+
+def test_doing_nothing_fails_every_attempt():
+    result = evaluate_grasp("hold-still", scenes=SCENES * 2, attempts=2, max_steps=5, hold_seconds=HOLD,
+                            builder=PrimitiveBuilder())
+    _check_structure(result, 2, 2)
+    assert all(not r["success"] and r["attempts"] == 2 and len(r["reasons"]) == 2 for r in result["per_episode"])
+    assert result["aggregated"]["success_rate"] == 0.0
+
+
+class _Counting(Policy):
+    """Reports what it was shown, so the test sees what the evaluator rendered."""
+
+    observes = frozenset({"head", "mask"})
+    seen: list = []
+
+    def reset(self, emulator, target):
+        self._q = emulator.state()
+
+    def act(self, obs):
+        _Counting.seen.append((obs.head is not None, obs.wrist is not None, obs.mask is not None))
+        return self._q
+
+
+def test_policy_interface_renders_only_what_is_observed():
+    register_policy("counting", lambda seed: _Counting())
+    _Counting.seen.clear()
+    evaluate_grasp("counting", scenes=SCENES, attempts=1, max_steps=3, hold_seconds=HOLD, resolution=(32, 24),
+                   builder=PrimitiveBuilder())
+    assert _Counting.seen == [(True, False, True)] * 3
+
+
+def test_success_at_k():
+    rows = [{"condition": "a", "success": True, "attempts": 1}, {"condition": "a", "success": True, "attempts": 3},
+            {"condition": "b", "success": False, "attempts": 3}, {"condition": "b", "success": True, "attempts": 2}]
+    agg = aggregate(rows, 3)
+    assert agg["success_at"] == {"1": 0.25, "2": 0.5, "3": 0.75}
+    assert agg["per_condition"]["b"]["success_at"] == {"1": 0.0, "2": 0.5, "3": 0.5}
+
+
+def test_unknown_policy():
+    with pytest.raises(ValueError, match="unknown policy"):
+        evaluate_grasp("nope", scenes=SCENES)
+
+
+def test_cli_eval_with_scene_file(tmp_path, capsys):
+    from services.cli.main import build_parser
+
+    scene_file = tmp_path / "scenes.json"
+    scene_file.write_text(json.dumps(HANDMADE))
+    parser = build_parser()
+    out = tmp_path / "results.json"
+    args = parser.parse_args(["eval", "grasp", "--policy", "expert", "--scenes", str(scene_file), "--seed", "0",
+                              "--out", str(out), "--attempts", "2", "--hold", str(HOLD)])
+    assert args.func(args) == 0
+    result = json.loads(out.read_text())
+    _check_structure(result, 1, 2)
+    row = result["per_episode"][0]
+    assert row["scene_id"] == "handmade-red-box" and row["condition"] == "background:black_mouse_pad"
+    assert row["target"] == "red_box"
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_cli_collect_parses(tmp_path):
+    from services.cli.main import build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(["collect", "--episodes", "3", "--split", "train", "--out", str(tmp_path / "d"),
+                              "--workers", "2", "--resolution", "320x240"])
+    assert (args.episodes, args.split, args.workers, args.resolution, args.seed) == (3, "train", 2, "320x240", 0)
+    with pytest.raises(SystemExit):
+        parser.parse_args(["collect", "--episodes", "3", "--split", "nope", "--out", "x"])

@@ -1,0 +1,116 @@
+import json
+
+import numpy as np
+import pytest
+
+from sim_robot import recorder
+from sim_robot.dataset import MANIFEST, Dataset, DatasetError
+from sim_robot.primitive_scenes import PrimitiveBuilder, PrimitiveObject, PrimitiveScene
+from sim_robot.recorder import collect, parse_resolution
+
+RES = (64, 48)
+HOLD = 1.0  # [s] the paper's 20 s is exercised by the benchmark; the bookkeeping is the same
+
+
+def _scene(obj: PrimitiveObject) -> PrimitiveScene:
+    return PrimitiveScene(id=f"fixed-{obj.name}", objects=[obj], target=obj.name)
+
+
+# Objects the expert grasps reliably (see test_expert.py), so the tests do not depend on the failure rate.
+SCENES = [
+    _scene(PrimitiveObject("box", "box", (0.025, 0.05, 0.04), 0.45, -0.1, yaw=0.4, mass=0.15)),
+    _scene(PrimitiveObject("can", "cylinder", (0.03, 0.05), 0.6, -0.15, mass=0.2)),
+]
+
+
+def _collect(path, n, **kw):
+    kw.setdefault("scenes", SCENES)
+    return collect(path, n, seed=7, resolution=RES, progress=False, hold_seconds=HOLD, builder=PrimitiveBuilder(),
+                   **kw)
+
+
+@pytest.fixture(scope="module")
+def two(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rec") / "ds"
+    return path, _collect(path, 2)
+
+
+def test_records_two_episodes(two):
+    path, report = two
+    assert report.episodes == report.new_episodes == 2 and report.disk_bytes > 0
+    ds = Dataset(path)
+    assert len(ds) == 2 and ds.camera_sizes == {"head": RES, "wrist": RES}
+    assert [e.target for e in ds.episodes] == ["box", "can"]
+    assert ds.collection["seed"] == 7 and ds.collection["resolution"] == list(RES)
+    for i in range(2):
+        ep, info = ds.episode(i), ds.episodes[i]
+        assert 60 <= info.steps <= 100  # about 75 control steps, like the paper's demonstrations
+        assert ep.head.shape == (info.steps, 48, 64, 3) and ep.wrist.shape == (info.steps, 48, 64, 3)
+        assert ep.mask.shape == (info.steps, 48, 64) and ep.state.shape == ep.action.shape == (info.steps, 13)
+        assert ep.mask[0].any(), "the target is visible in the first head image"
+        assert ep.scene["id"] == SCENES[i].id
+        state, action = np.asarray(ep.state), np.asarray(ep.action)
+        # s_{t+1} follows a_t: the arm tracks its targets closely at 20 Hz.
+        assert np.abs(state[1:, :7] - action[:-1, :7]).max() < 0.1
+    assert json.loads((path / MANIFEST).read_text())["failures"] == []
+
+
+def test_resume_continues_with_the_same_episodes(tmp_path, two):
+    _collect(tmp_path / "a", 1)
+    again = _collect(tmp_path / "a", 1)  # nothing left to do
+    assert again.new_episodes == 0
+    _collect(tmp_path / "a", 2)
+    a, b = Dataset(tmp_path / "a"), Dataset(two[0])
+    assert [e.to_json() for e in a.episodes] == [e.to_json() for e in b.episodes]
+    for i in range(2):
+        assert np.array_equal(a.episode(i).action[:], b.episode(i).action[:])
+        assert np.array_equal(a.episode(i).head[:], b.episode(i).head[:])
+
+
+def test_failures_are_counted_not_kept(tmp_path, monkeypatch):
+    real = recorder.record_attempt
+
+    def flaky(attempt, resolution, staged, **kw):
+        if attempt.index == 0:
+            return {"attempt": 0, "scene_id": "x", "split": "", "target": attempt.target, "seed": attempt.seed,
+                    "success": False, "reason": "dropped (simulated)"}
+        return real(attempt, resolution, staged, **kw)
+
+    monkeypatch.setattr(recorder, "record_attempt", flaky)
+    report = _collect(tmp_path / "ds", 1)
+    assert (report.episodes, report.failures) == (1, 1)
+    ds = Dataset(tmp_path / "ds")
+    assert ds.failures[0]["reason"] == "dropped (simulated)" and ds.episodes[0].extra["attempt"] == 1
+    # Scene list cycles: attempt 1 is the second scene.
+    assert ds.episodes[0].target == "can"
+
+
+def test_resume_with_other_arguments_is_refused(two):
+    with pytest.raises(DatasetError, match="collected with"):
+        collect(two[0], 3, scenes=SCENES, seed=8, resolution=RES, progress=False, hold_seconds=HOLD,
+                builder=PrimitiveBuilder())
+
+
+def test_parse_resolution():
+    assert parse_resolution("320x240") == (320, 240)
+    with pytest.raises(ValueError, match="640x480"):
+        parse_resolution("320*240")
+
+
+@pytest.mark.slow
+def test_parallel_workers_match_serial(tmp_path, two):
+    _collect(tmp_path / "parallel", 2, workers=2)
+    a, b = Dataset(two[0]), Dataset(tmp_path / "parallel")
+    assert [e.to_json() for e in a.episodes] == [e.to_json() for e in b.episodes]
+    assert np.array_equal(a.episode(1).mask[:], b.episode(1).mask[:])
+
+
+@pytest.mark.slow
+def test_split_scenes(tmp_path):
+    report = collect(tmp_path / "ds", 1, split="single-seen", seed=0, resolution=RES, progress=False,
+                     hold_seconds=HOLD)
+    ds = Dataset(tmp_path / "ds")
+    assert report.episodes == 1 and ds.episodes[0].split == "single-seen"
+    from sim_robot.scene import parse_scenes
+
+    assert parse_scenes(ds.episode(0).scene)[0].id == ds.episodes[0].scene_id
