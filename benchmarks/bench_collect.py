@@ -1,7 +1,6 @@
 """Demonstration collection speed and size: demos recorded per minute and bytes on disk per episode.
 
     MUJOCO_GL=egl python benchmarks/bench_collect.py [--episodes 12] [--split train]
-    MUJOCO_GL=egl python benchmarks/bench_collect.py --primitive   # stand-in scenes, without the scene library
 
 Runs `sim_robot.recorder.collect` into a temporary directory for 1 and 2 workers at the default (640x480) and
 a smaller (320x240) recording resolution, with the paper's 20-s hold test. Target (brief): 1,000 demos in
@@ -27,19 +26,11 @@ TARGET_PER_MIN = 1000 / 30
 
 
 def run(args: argparse.Namespace, workers: int, resolution: tuple[int, int]) -> dict[str, float]:
-    kwargs: dict = {}
-    if args.primitive:
-        from sim_robot.primitive_scenes import PrimitiveBuilder, random_scene
-
-        kwargs = {"scenes": [random_scene(s, args.objects) for s in range(args.seed, args.seed + 200)],
-                  "builder": PrimitiveBuilder()}
-    else:
-        kwargs = {"split": args.split}
     out = tempfile.mkdtemp(prefix="bench_collect_")
     try:
         t0 = time.perf_counter()
         report = collect(out, args.episodes, seed=args.seed, workers=workers, resolution=resolution,
-                         progress=False, **kwargs)
+                         progress=False, split=args.split)
         wall = time.perf_counter() - t0
         ds = Dataset(out)
         sizes = []
@@ -63,13 +54,10 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=12, help="kept demonstrations per configuration")
     ap.add_argument("--split", default="train")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--primitive", action="store_true", help="primitive stand-in scenes instead of the split")
-    ap.add_argument("--objects", type=int, default=3, help="objects per primitive scene")
     ap.add_argument("--resolutions", nargs="+", default=["640x480", "320x240"])
     ap.add_argument("--workers", nargs="+", type=int, default=[1, 2])
     args = ap.parse_args()
-    source = f"primitive scenes ({args.objects} objects)" if args.primitive else f"split {args.split!r}"
-    print(f"collect {args.episodes} demos per configuration from {source}, seed {args.seed}, "
+    print(f"collect {args.episodes} demos per configuration from split {args.split!r}, seed {args.seed}, "
           f"{os.cpu_count()} CPUs, target >= {TARGET_PER_MIN:.0f} demos/min")
     for res_text in args.resolutions:
         res = parse_resolution(res_text)

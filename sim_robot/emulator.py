@@ -13,12 +13,11 @@ from typing import Any, Mapping
 import mujoco
 import numpy as np
 
+from sim_robot import scene_builder
+from sim_robot.scene import TABLE_X, TABLE_Y  # table top extent; an object outside it has left the table
 from sim_robot.spec import ROBOT
-from sim_robot.world import SceneBuilder, build_model, camera_sizes_for, default_builder
+from sim_robot.world import build_model, camera_sizes_for
 
-# Table top extent in the world (see assets/scene.xml); an object outside it has left the table.
-TABLE_X = (-0.2, 1.0)
-TABLE_Y = (-0.7, 0.7)
 _ON_TABLE_TOL = 0.004  # [m] a resting object's lowest point sits within this of the table surface
 HAND_PARTS = ("palm", "thumb", "index", "middle", "ring", "little")
 
@@ -47,9 +46,7 @@ class Emulator:
         *,
         camera_sizes: Mapping[str, tuple[int, int]] | None = None,
         seed: int = 0,
-        builder: SceneBuilder | None = None,
     ) -> None:
-        self._builder = builder or default_builder()
         self._camera_sizes_arg = dict(camera_sizes or {})
         self.camera_sizes = camera_sizes_for(camera_sizes)
         self._seed = seed
@@ -59,7 +56,7 @@ class Emulator:
     def load_scene(self, scene: Any) -> None:
         """Rebuild the model for a new scene and reset to it."""
         self.scene = scene
-        self.model = build_model(scene, self._camera_sizes_arg, builder=self._builder)
+        self.model = build_model(scene, self._camera_sizes_arg)
         self.data = mujoco.MjData(self.model)
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         self._index_model()
@@ -118,7 +115,17 @@ class Emulator:
         self.data.ctrl[self._act] = home
         self._apply_couplings()
         mujoco.mj_forward(self.model, self.data)
-        self._builder.animate_lighting(self.model, self.data, self.scene)
+        scene_builder.animate_lighting(self.model, self.data, self.scene)
+
+    def reset_robot(self, seed: int | None = None) -> None:
+        """Robot at home with open hand; objects stay where they are (at rest); time goes on."""
+        poses = {name: self.object_pose(name) for name in self.object_names}
+        now = self.data.time
+        self.reset(seed)
+        self.data.time = now
+        for name, (pos, quat) in poses.items():
+            self.set_object_pose(name, pos, quat)
+        scene_builder.animate_lighting(self.model, self.data, self.scene)
 
     def _apply_couplings(self) -> None:
         # Start the coupled distal joints where the equality constraints want them, so reset is at rest.
@@ -149,7 +156,7 @@ class Emulator:
             raise ValueError(f"action has non-finite values: {a}")
         self.data.ctrl[self._act] = np.clip(a, self._ctrl_lo, self._ctrl_hi)
         mujoco.mj_step(self.model, self.data, nstep=self._substeps)
-        self._builder.animate_lighting(self.model, self.data, self.scene)
+        scene_builder.animate_lighting(self.model, self.data, self.scene)
 
     def state(self) -> np.ndarray:
         """The 13 measured joint values in spec order."""

@@ -144,15 +144,14 @@ class EvalSettings:
 class _EpisodeRun:
     """One episode's emulator, policy and attempt bookkeeping inside a lockstep group."""
 
-    def __init__(self, index: int, attempt: Any, factory: PolicyFactory, settings: EvalSettings,
-                 builder: Any) -> None:
+    def __init__(self, index: int, attempt: Any, factory: PolicyFactory, settings: EvalSettings) -> None:
         from sim_robot.emulator import Emulator
         from sim_robot.success import LIFT_HEIGHT
 
         t0 = time.perf_counter()
         self.index, self.spec, self.settings = index, attempt, settings
         sizes = None if settings.resolution is None else {"head": settings.resolution, "wrist": settings.resolution}
-        self.em = Emulator(attempt.scene, camera_sizes=sizes, seed=attempt.seed, builder=builder)
+        self.em = Emulator(attempt.scene, camera_sizes=sizes, seed=attempt.seed)
         self.policy = factory(attempt.seed)
         unknown = set(self.policy.observes) - set(OBSERVABLE)
         if unknown:
@@ -169,6 +168,7 @@ class _EpisodeRun:
     def _start_attempt(self) -> None:
         self.attempts_made += 1
         self.steps = 0
+        self.started_at = self.em.sim_time  # the emulator's clock runs on across robot resets
         self.lifted_for = 0
         self.last_action = self.em.state()
         self.policy.reset(self.em, self.spec.target)
@@ -176,7 +176,7 @@ class _EpisodeRun:
     def _observe(self) -> PolicyObservation:
         want = self.policy.observes
         return PolicyObservation(
-            state=self.em.state(), time=self.em.sim_time,
+            state=self.em.state(), time=self.em.sim_time - self.started_at,
             head=self.em.render("head") if "head" in want else None,
             wrist=self.em.render("wrist") if "wrist" in want else None,
             mask=self.em.object_mask(self.spec.target, "head") if "mask" in want else None,
@@ -204,22 +204,15 @@ class _EpisodeRun:
 
         hold = HOLD_SECONDS if self.settings.hold_seconds is None else self.settings.hold_seconds
         ok, reason = hold_test(self.em, self.spec.target, self.last_action, seconds=hold)
-        self.sim_time += self.em.sim_time
+        self.sim_time += self.em.sim_time - self.started_at
         self.reasons.append(reason)
         if ok or self.attempts_made >= self.settings.attempts:
             self.success, self.finished = ok, True
             self.em.close()
             return
-        self._reset_robot()
+        # A retry faces the scene as the failed attempt left it (objects at rest where they ended up).
+        self.em.reset_robot(derive_seed(self.spec.seed, self.attempts_made))
         self._start_attempt()
-
-    def _reset_robot(self) -> None:
-        # The emulator has no robot-only reset: reset everything, then put every object back where the failed
-        # attempt left it (at rest), so a retry faces the scene as the attempt left it.
-        poses = {name: self.em.object_pose(name) for name in self.em.object_names}
-        self.em.reset(derive_seed(self.spec.seed, self.attempts_made))
-        for name, (pos, quat) in poses.items():
-            self.em.set_object_pose(name, pos, quat)
 
     def result(self) -> dict[str, Any]:
         scene = self.spec.scene
@@ -240,12 +233,12 @@ class _EpisodeRun:
 
 
 def _run_group(indices: Sequence[int], attempts: Sequence[Any], policy: str | PolicyFactory,
-               settings: EvalSettings, builder: Any, lockstep: int) -> list[dict[str, Any]]:
+               settings: EvalSettings, lockstep: int) -> list[dict[str, Any]]:
     os.environ.setdefault("MUJOCO_GL", "egl")
     factory = _factory(policy)
     results = []
     for start in range(0, len(indices), lockstep):
-        runs = [_EpisodeRun(i, a, factory, settings, builder)
+        runs = [_EpisodeRun(i, a, factory, settings)
                 for i, a in zip(indices[start:start + lockstep], attempts[start:start + lockstep])]
         active = list(runs)
         while active:
@@ -293,7 +286,6 @@ def evaluate_grasp(
     hold_seconds: float | None = None,
     resolution: tuple[int, int] | None = None,
     lockstep: int = DEFAULT_LOCKSTEP,
-    builder: Any = None,
 ) -> dict[str, Any]:
     """Evaluate a grasp policy on `episodes` scenes of `split` (or on `scenes`, cycled); JSON-able results.
 
@@ -314,11 +306,11 @@ def evaluate_grasp(
     specs = [source.attempt(k) for k in range(episodes)]
     t0 = time.perf_counter()
     if workers == 1 or episodes <= 1:
-        rows = _run_group(list(range(episodes)), specs, policy, settings, builder, lockstep)
+        rows = _run_group(list(range(episodes)), specs, policy, settings, lockstep)
     else:
         # Interleaved shares balance the conditions (splits cycle through them scene by scene).
         shares = [list(range(w, episodes, workers)) for w in range(workers)]
-        jobs = [(idx, [specs[i] for i in idx], policy, settings, builder, lockstep) for idx in shares if idx]
+        jobs = [(idx, [specs[i] for i in idx], policy, settings, lockstep) for idx in shares if idx]
         with mp.get_context("spawn").Pool(len(jobs)) as pool:
             rows = [row for part in pool.map(_run_group_job, jobs) for row in part]
     rows.sort(key=lambda r: r["index"])

@@ -12,7 +12,6 @@ This module imports the emulator lazily so that spawned workers can set up rende
 
 from __future__ import annotations
 
-import dataclasses
 import multiprocessing as mp
 import os
 import time
@@ -35,15 +34,6 @@ _FAILURE_MARGIN = 20
 def derive_seed(*parts: int) -> int:
     """A 31-bit seed from integers; stable across platforms and Python versions (unlike hash())."""
     return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1)[0] & 0x7FFFFFFF)
-
-
-def scene_to_json(scene: Any) -> dict[str, Any]:
-    """Scene file data for a library `Scene` (pydantic) or a test stand-in dataclass."""
-    if hasattr(scene, "model_dump"):
-        return scene.model_dump(mode="json")
-    if dataclasses.is_dataclass(scene):
-        return dataclasses.asdict(scene)
-    raise TypeError(f"cannot serialise scene of type {type(scene).__name__}; expected a sim_robot.scene.Scene")
 
 
 def parse_resolution(text: str) -> tuple[int, int]:
@@ -135,7 +125,6 @@ def record_attempt(
     staged: str | None,
     *,
     hold_seconds: float,
-    builder: Any = None,
 ) -> dict[str, Any]:
     """Run the expert once with recording; on success write the episode to `staged`. Returns a summary."""
     _init_worker()
@@ -149,7 +138,7 @@ def record_attempt(
     split = str(getattr(attempt.scene, "split", ""))
     summary: dict[str, Any] = {"attempt": attempt.index, "scene_id": scene_id, "split": split,
                                "target": attempt.target, "seed": attempt.seed}
-    with Emulator(attempt.scene, camera_sizes=sizes, seed=attempt.seed, builder=builder) as em:
+    with Emulator(attempt.scene, camera_sizes=sizes, seed=attempt.seed) as em:
         # Pass 1, physics only: the expert and the paper's hold test decide whether the attempt is kept.
         # Rendering is most of an attempt's cost, so failures (often a third or more) never pay for it.
         expert = Expert(em, attempt.target, seed=attempt.seed)
@@ -177,7 +166,7 @@ def record_attempt(
                 em.step(a)
             data = EpisodeData(
                 head=np.stack(heads), wrist=np.stack(wrists), state=np.stack(states), action=np.stack(actions),
-                mask=np.stack(masks), scene=scene_to_json(attempt.scene), scene_id=scene_id, split=split,
+                mask=np.stack(masks), scene=attempt.scene.model_dump(mode="json"), scene_id=scene_id, split=split,
                 target=attempt.target, success=True,
                 extra={"attempt": attempt.index, "seed": attempt.seed, "grasp": expert.plan.kind},
             )
@@ -191,8 +180,8 @@ def record_attempt(
 
 
 def _record_job(job: tuple) -> dict[str, Any]:
-    attempt, resolution, staged, hold_seconds, builder = job
-    return record_attempt(attempt, resolution, staged, hold_seconds=hold_seconds, builder=builder)
+    attempt, resolution, staged, hold_seconds = job
+    return record_attempt(attempt, resolution, staged, hold_seconds=hold_seconds)
 
 
 # ------------------------------------------------------------------------------------------------ collecting
@@ -207,13 +196,11 @@ def collect(
     *,
     scenes: Sequence[Any] | None = None,
     hold_seconds: float | None = None,
-    builder: Any = None,
 ) -> CollectReport:
     """Record until the dataset at `out_dir` holds `episodes` successful demonstrations.
 
     `split` names a split of `sim_robot.splits` (or pass `scenes`, a list cycled through). Rerunning with the
-    same arguments resumes; a larger `episodes` extends the dataset with the same sequence. `builder` is for
-    tests (the primitive stand-in scene builder); it must be picklable when `workers > 1`.
+    same arguments resumes; a larger `episodes` extends the dataset with the same sequence.
     """
     from sim_robot.success import HOLD_SECONDS
 
@@ -226,8 +213,6 @@ def collect(
     source = SceneSource(split, seed, scenes)
     collection = {"expert": EXPERT_NAME, **source.describe(), "seed": seed, "hold_seconds": hold,
                   "resolution": list(resolution)}
-    if builder is not None:
-        collection["builder"] = f"{type(builder).__module__}.{type(builder).__qualname__}"
     t0 = time.perf_counter()
     writer = DatasetWriter(out_dir, camera_sizes={"head": resolution, "wrist": resolution}, collection=collection)
     try:
@@ -256,7 +241,7 @@ def collect(
                                        f"last: {result['scene_id']}: {result['reason']}")
 
         def job(k: int) -> tuple:
-            return (source.attempt(k), resolution, str(writer.staging_dir()), hold, builder)
+            return (source.attempt(k), resolution, str(writer.staging_dir()), hold)
 
         if workers == 1:
             while len(writer.episodes) < episodes:

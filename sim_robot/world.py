@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Mapping, Protocol
+from typing import Any, Mapping
 
 import mujoco
 
@@ -11,21 +11,6 @@ from sim_robot.spec import ROBOT
 
 ASSETS = Path(__file__).parent / "assets"
 BASE_SCENE = ASSETS / "scene.xml"
-
-
-class SceneBuilder(Protocol):
-    """What `sim_robot.scene_builder` provides; tests pass a stand-in with the same two functions."""
-
-    def populate(self, spec: mujoco.MjSpec, scene: Any) -> None: ...
-
-    def animate_lighting(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Any) -> None: ...
-
-
-def default_builder() -> SceneBuilder:
-    # Imported lazily so that the robot model can be loaded and tested without the scene library.
-    from sim_robot import scene_builder
-
-    return scene_builder  # type: ignore[return-value]
 
 
 def camera_sizes_for(camera_sizes: Mapping[str, tuple[int, int]] | None = None) -> dict[str, tuple[int, int]]:
@@ -46,16 +31,14 @@ def base_spec() -> mujoco.MjSpec:
     return mujoco.MjSpec.from_file(str(BASE_SCENE))
 
 
-def build_model(
-    scene: Any | None,
-    camera_sizes: Mapping[str, tuple[int, int]] | None = None,
-    *,
-    builder: SceneBuilder | None = None,
-) -> mujoco.MjModel:
-    """Compile the base model with `scene` added by `builder.populate` (None: the bare robot and table)."""
+def build_model(scene: Any | None, camera_sizes: Mapping[str, tuple[int, int]] | None = None) -> mujoco.MjModel:
+    """Compile the base model with `scene` added by `scene_builder.populate` (None: the bare robot and table)."""
     spec = base_spec()
     if scene is not None:
-        (builder or default_builder()).populate(spec, scene)
+        # Imported lazily so that the robot model can be loaded and tested without the scene library.
+        from sim_robot import scene_builder
+
+        scene_builder.populate(spec, scene)
     sizes = camera_sizes_for(camera_sizes)
     # The offscreen framebuffer must hold the largest camera image or mujoco.Renderer refuses the size.
     spec.visual.global_.offwidth = max(max(w for w, _ in sizes.values()), spec.visual.global_.offwidth)

@@ -8,6 +8,8 @@ import sys
 
 # Headless offscreen rendering unless the user chose a GL backend; must precede any mujoco import.
 os.environ.setdefault("MUJOCO_GL", "egl")
+# Idle OpenMP threads spin by default; on a shared 2-core machine that made torch ~10x slower. Before torch loads.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from dexgrasp_client.errors import DexgraspError, InvalidArgument
 from services.registry import SERVICES, entry

@@ -57,12 +57,8 @@ class SimBackend:
     def reset(self, seed: int, reload_scene: bool) -> None:
         if reload_scene:
             self.emulator.reset(seed)
-            return
-        # Robot home only: objects stay where they are (e.g. after a successful grasp was placed).
-        poses = {n: self.emulator.object_pose(n) for n in self.emulator.object_names}
-        self.emulator.reset(seed)
-        for name, (pos, quat) in poses.items():
-            self.emulator.set_object_pose(name, pos, quat)
+        else:  # robot home only: objects stay where they are (e.g. after a successful grasp was placed)
+            self.emulator.reset_robot(seed)
 
     def place_motion(self) -> Iterator[np.ndarray]:
         from sim_robot.expert import plan_place

@@ -31,3 +31,13 @@ def library_object_at(name: str, x: float, y: float, yaw: float = 0.0) -> Scene:
 
 def first_of_family(family: str, pool=None) -> SceneObject:
     return next(o for o in (pool or library.seen_objects()) if o.shape.family == family)
+
+
+def alone(o: SceneObject) -> Scene:
+    """`o` alone on the table, the target."""
+    return Scene(id=f"fixed-{o.name}", objects=[o], target=o.name)
+
+
+# Objects the expert grasps reliably (see test_expert.py), for tests that must not depend on its failure rate.
+BOX = obj("box", BoxShape(size=(0.05, 0.1, 0.08)), 0.45, -0.1, yaw=0.4, mass=0.15, category="box")
+CAN = obj("can", CylinderShape(radius=0.03, height=0.1), 0.6, -0.15, mass=0.2, category="can")

@@ -101,3 +101,23 @@ def test_held_object_is_held_by_friction_only(em):
     for _ in range(20):
         em.step(em.last_action())
     assert em.ground_truth()["can"].bottom_height < 0.05
+
+
+def test_reset_robot_keeps_the_objects_and_the_clock(em):
+    # Move the arm, close the hand and put the block somewhere else, then send only the robot home.
+    target = em.home
+    target[:7] += 0.2
+    target[ROBOT.hand_slice] = ROBOT.upper[ROBOT.hand_slice]
+    em.set_object_pose("block", [0.55, 0.2, 0.1], [0.92, 0.0, 0.0, 0.39])
+    for _ in range(10):
+        em.step(target)
+    assert np.abs(em.state() - em.home).max() > 0.1
+    poses, now = {n: em.object_pose(n) for n in em.object_names}, em.sim_time
+    em.reset_robot(seed=5)
+    assert em.state() == pytest.approx(em.home, abs=1e-6) and em.last_action() == pytest.approx(em.home)
+    hand = em.state()[ROBOT.hand_slice]
+    assert hand[1:] == pytest.approx(ROBOT.lower[ROBOT.hand_slice][1:], abs=1e-6), "fingers open"
+    for name, (pos, quat) in poses.items():
+        assert np.allclose(em.object_pose(name)[0], pos, atol=1e-12) and np.allclose(em.object_pose(name)[1], quat)
+    assert not em.data.qvel.any(), "robot and objects at rest"
+    assert em.sim_time == now

@@ -3,12 +3,11 @@ import json
 import pytest
 
 from sim_robot.evaluation import Policy, aggregate, evaluate_grasp, register_policy
-from sim_robot.primitive_scenes import PrimitiveBuilder, PrimitiveObject, PrimitiveScene
+from sim_test_scenes import BOX, alone
 
 HOLD = 1.0  # [s] short hold keeps the tests fast; the metric code path is the paper's
 
-BOX = PrimitiveObject("box", "box", (0.025, 0.05, 0.04), 0.45, -0.1, yaw=0.4, mass=0.15)
-SCENES = [PrimitiveScene(id="fixed-box", objects=[BOX], target="box")]
+SCENES = [alone(BOX)]
 
 HANDMADE = [{
     "id": "handmade-red-box",
@@ -35,7 +34,7 @@ def _check_structure(result, episodes, attempts):
 
 
 def test_expert_succeeds_first_try():
-    result = evaluate_grasp("expert", scenes=SCENES, hold_seconds=HOLD, builder=PrimitiveBuilder())
+    result = evaluate_grasp("expert", scenes=SCENES, hold_seconds=HOLD)
     _check_structure(result, 1, 3)
     row = result["per_episode"][0]
     assert row["success"] and row["attempts"] == 1 and row["sim_time_s"] >= HOLD, row
@@ -43,8 +42,7 @@ def test_expert_succeeds_first_try():
 
 
 def test_doing_nothing_fails_every_attempt():
-    result = evaluate_grasp("hold-still", scenes=SCENES * 2, attempts=2, max_steps=5, hold_seconds=HOLD,
-                            builder=PrimitiveBuilder())
+    result = evaluate_grasp("hold-still", scenes=SCENES * 2, attempts=2, max_steps=5, hold_seconds=HOLD)
     _check_structure(result, 2, 2)
     assert all(not r["success"] and r["attempts"] == 2 and len(r["reasons"]) == 2 for r in result["per_episode"])
     assert result["aggregated"]["success_rate"] == 0.0
@@ -67,8 +65,7 @@ class _Counting(Policy):
 def test_policy_interface_renders_only_what_is_observed():
     register_policy("counting", lambda seed: _Counting())
     _Counting.seen.clear()
-    evaluate_grasp("counting", scenes=SCENES, attempts=1, max_steps=3, hold_seconds=HOLD, resolution=(32, 24),
-                   builder=PrimitiveBuilder())
+    evaluate_grasp("counting", scenes=SCENES, attempts=1, max_steps=3, hold_seconds=HOLD, resolution=(32, 24))
     assert _Counting.seen == [(True, False, True)] * 3
 
 

@@ -4,9 +4,9 @@ import pytest
 from sim_robot import library
 from sim_robot.emulator import Emulator
 from sim_robot.expert import Expert, plan_grasp, plan_place, run_episode
-from sim_robot.scene import SHAPE_FAMILIES, BoxShape, CylinderShape, Scene
+from sim_robot.scene import SHAPE_FAMILIES, CylinderShape, Scene
 from sim_robot.spec import ROBOT
-from sim_test_scenes import first_of_family, library_object_at, obj
+from sim_test_scenes import BOX, first_of_family, library_object_at, obj
 
 
 def _one(o) -> Emulator:
@@ -14,7 +14,6 @@ def _one(o) -> Emulator:
 
 
 BOTTLE = obj("bottle", CylinderShape(radius=0.03, height=0.2), 0.55, 0.1, mass=0.3, category="bottle")
-BOX = obj("box", BoxShape(size=(0.05, 0.1, 0.08)), 0.45, -0.1, yaw=0.4, mass=0.15, category="box")
 
 # One fixed real-library scene per object family: the family's first seen object, alone, at one of the
 # single-object locations (turned a little so the grasp is not axis-aligned). All seen balls are 7.6-8.4 cm,

@@ -5,28 +5,18 @@ import pytest
 
 from sim_robot import recorder
 from sim_robot.dataset import MANIFEST, Dataset, DatasetError
-from sim_robot.primitive_scenes import PrimitiveBuilder, PrimitiveObject, PrimitiveScene
 from sim_robot.recorder import collect, parse_resolution
+from sim_test_scenes import BOX, CAN, alone
 
 RES = (64, 48)
 HOLD = 1.0  # [s] the paper's 20 s is exercised by the benchmark; the bookkeeping is the same
 
-
-def _scene(obj: PrimitiveObject) -> PrimitiveScene:
-    return PrimitiveScene(id=f"fixed-{obj.name}", objects=[obj], target=obj.name)
-
-
-# Objects the expert grasps reliably (see test_expert.py), so the tests do not depend on the failure rate.
-SCENES = [
-    _scene(PrimitiveObject("box", "box", (0.025, 0.05, 0.04), 0.45, -0.1, yaw=0.4, mass=0.15)),
-    _scene(PrimitiveObject("can", "cylinder", (0.03, 0.05), 0.6, -0.15, mass=0.2)),
-]
+SCENES = [alone(BOX), alone(CAN)]  # the expert grasps these reliably: the tests do not depend on its failure rate
 
 
 def _collect(path, n, **kw):
     kw.setdefault("scenes", SCENES)
-    return collect(path, n, seed=7, resolution=RES, progress=False, hold_seconds=HOLD, builder=PrimitiveBuilder(),
-                   **kw)
+    return collect(path, n, seed=7, resolution=RES, progress=False, hold_seconds=HOLD, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -87,8 +77,7 @@ def test_failures_are_counted_not_kept(tmp_path, monkeypatch):
 
 def test_resume_with_other_arguments_is_refused(two):
     with pytest.raises(DatasetError, match="collected with"):
-        collect(two[0], 3, scenes=SCENES, seed=8, resolution=RES, progress=False, hold_seconds=HOLD,
-                builder=PrimitiveBuilder())
+        collect(two[0], 3, scenes=SCENES, seed=8, resolution=RES, progress=False, hold_seconds=HOLD)
 
 
 def test_parse_resolution():
