@@ -35,3 +35,21 @@ services:
       interval: 5s
       timeout: 3s
       retries: 30
+
+  planner:
+    <<: *dexgrasp
+    command: ["planner"]
+    ports: ["50052:50052", "8052:8052"]
+    environment:
+      DEXGRASP_PLANNER_HOST: 0.0.0.0
+      DEXGRASP_PLANNER_GRPC_PORT: "50052"
+      DEXGRASP_PLANNER_HTTP_PORT: "8052"
+      DEXGRASP_PLANNER_AUTH_TOKEN: ${DEXGRASP_TOKEN:?set DEXGRASP_TOKEN}
+      DEXGRASP_PLANNER_BACKEND: embedded
+      # For a VLM instead: DEXGRASP_PLANNER_BACKEND=openai, DEXGRASP_PLANNER_OPENAI_BASE_URL,
+      # DEXGRASP_PLANNER_OPENAI_MODEL, DEXGRASP_PLANNER_OPENAI_API_KEY, DEXGRASP_PLANNER_COORDINATES.
+    healthcheck:
+      test: ["CMD", "python", "-m", "services.cli.main", "status", "--only", "planner", "--address", "127.0.0.1:50052"]
+      interval: 5s
+      timeout: 3s
+      retries: 30

@@ -31,6 +31,7 @@ SERVICES: dict[str, ServiceEntry] = {
     entry.name: entry
     for entry in (
         ServiceEntry("robot", "services.robot.service"),
+        ServiceEntry("planner", "services.planner.service"),
     )
 }
 

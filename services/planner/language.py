@@ -1,0 +1,134 @@
+"""What a prompt or instruction asks for, and how well each seen object fits it.
+
+A request is a set of colour words, place words (right/left/middle/front/back) and a noun phrase ("bottles",
+"edible objects, including food and drinks"); it is for one object ("grasp the blue yogurt in the middle") or
+for all that fit ("all green objects", "all food"), and "clear the table" asks for every object. Nouns are
+matched to what an object's shape usually is (`scene_vision.SHAPE_THINGS`) by sentence embedding, so
+"drink" finds the bottle-shaped object without a list of synonyms.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .embedding import Embedder
+from .scene_vision import COLOUR_NAMES, SHAPE_NAMES, SHAPE_THINGS, SeenObject
+
+PLACE_WORDS = {"right": "right", "left": "left", "middle": "center", "center": "center", "centre": "center",
+               "front": "front", "near": "front", "back": "back", "far": "back", "behind": "back"}  # fmt: skip
+COLOUR_ALIASES = {"gray": "grey", "violet": "purple"}
+ALL_WORDS = {"all", "every", "each", "everything", "clear", "remove"}
+EVERYTHING_PHRASES = ("clear the table", "everything", "all objects", "all the objects", "all items",
+                      "all things", "every object", "remove all")  # fmt: skip
+# Words that carry no object meaning in a grasping prompt.
+FILLER = {"grasp", "grab", "pick", "up", "take", "the", "a", "an", "all", "of", "on", "in", "at", "to", "and",
+          "please", "robot", "table", "side", "object", "objects", "item", "items", "thing", "things", "one",
+          "ones", "every", "each", "that", "are", "is", "from", "next", "including", "with", "it", "them",
+          "located", "position", "corner", "shaped", "like", "colored", "coloured", "small", "large", "big",
+          "medium", "tall", "short", "round", "long", "flat", "box-like", "bottle-like", "cylindrical",
+          "object,", "clear"} | set(PLACE_WORDS)  # fmt: skip
+COLOUR_MARGIN = 18.0  # Lab distance: an object counts as colour c when c is within this of its nearest colour
+SHAPE_MARGIN = 0.08  # embedding similarity: shapes this close to the best one fit the noun too
+SIZE_WORDS = ("small", "medium", "large")
+PLACE_TARGET_X = {"right": 1.0, "center": 0.5, "left": 0.0}
+PLACE_TARGET_Y = {"front": 1.0, "back": 0.0}
+# Weights of the single-object score: colour distance counts per 25 Lab units; a place word's full miss
+# (right for left) costs PLACE_WEIGHT; shape classes are the least reliable cue.
+PLACE_WEIGHT = 3.0
+SHAPE_WEIGHT = 2.0
+
+
+@dataclass(frozen=True)
+class Request:
+    text: str
+    every: bool  # all objects that fit, not one
+    colours: frozenset[str] = frozenset()
+    places: frozenset[str] = frozenset()
+    sizes: frozenset[str] = frozenset()
+    noun: str = ""
+    everything: bool = False  # "clear the table": no filter at all
+
+    def describe(self) -> str:
+        if self.everything:
+            return "every object on the table"
+        what = " ".join([*sorted(self.colours), self.noun or "objects"])
+        return f"all {what}" if self.every else what
+
+
+def parse_request(text: str) -> Request:
+    lowered = text.lower()
+    words = re.findall(r"[a-z][a-z'-]*", lowered)
+    words = [COLOUR_ALIASES.get(w, w) for w in words]
+    colours = frozenset(w for w in words if w in COLOUR_NAMES)
+    places = frozenset(PLACE_WORDS[w] for w in words if w in PLACE_WORDS)
+    sizes = frozenset(w for w in words if w in SIZE_WORDS)
+    everything = any(p in lowered for p in EVERYTHING_PHRASES)
+    noun_words = [w for w in words if w not in FILLER and w not in colours]
+    every = everything or bool(ALL_WORDS & set(words))
+    return Request(text=text, every=every, colours=colours, places=places, sizes=sizes,
+                   noun=" ".join(noun_words), everything=everything and not colours and not noun_words)
+
+
+@dataclass
+class Matcher:
+    embedder: Embedder
+    _shape_cache: dict[str, dict[str, float]] = field(default_factory=dict)
+
+    def shape_fit(self, noun: str) -> dict[str, float]:
+        """Similarity of the noun phrase to what each shape class usually is."""
+        if noun not in self._shape_cache:
+            self._shape_cache[noun] = {s: self.embedder.similarity(noun, SHAPE_THINGS[s]) for s in SHAPE_NAMES}
+        return self._shape_cache[noun]
+
+    def fits(self, request: Request, obj: SeenObject) -> bool:
+        """Whether the object is one of those an "all ..." request asks for."""
+        if request.everything:
+            return True
+        if request.colours and not any(has_colour(obj, c) for c in request.colours):
+            return False
+        if request.noun:
+            fit = self.shape_fit(request.noun)
+            if fit[obj.shape] < max(fit.values()) - SHAPE_MARGIN:
+                return False
+        return True
+
+    def score(self, request: Request, obj: SeenObject) -> float:
+        """How well one object fits a single-object request (higher is better; only the ranking matters)."""
+        score = 0.0
+        if request.colours:
+            score -= min(obj.colour_distances[COLOUR_NAMES.index(c)] for c in request.colours) / 25.0
+        if request.noun:
+            fit = self.shape_fit(request.noun)
+            score += SHAPE_WEIGHT * (fit[obj.shape] - max(fit.values()))
+        for place in request.places:  # distance from where the word points, in the objects' spread
+            if place in PLACE_TARGET_X:
+                score -= PLACE_WEIGHT * abs(obj.fx - PLACE_TARGET_X[place])
+            else:
+                score -= 0.5 * PLACE_WEIGHT * abs(obj.fy - PLACE_TARGET_Y[place])
+        if request.sizes:
+            score += 0.5 if obj.size in request.sizes else -0.3
+        return score
+
+    def best(self, request: Request, objects: list[SeenObject]) -> SeenObject:
+        return max(objects, key=lambda o: self.score(request, o))
+
+
+def has_colour(obj: SeenObject, colour: str) -> bool:
+    d = obj.colour_distances
+    return bool(d[COLOUR_NAMES.index(colour)] <= d.min() + COLOUR_MARGIN)
+
+
+def grasp_order(objects: list[SeenObject]) -> list[SeenObject]:
+    """The paper's rules: right, then centre, then left; objects crowded by others last."""
+    return sorted(objects, key=lambda o: (o.crowded, -o.centre[0]))
+
+
+def np_iou(a: np.ndarray, b: np.ndarray) -> float:
+    x1, y1 = max(a[0], b[0]), max(a[1], b[1])
+    x2, y2 = min(a[2], b[2]), min(a[3], b[3])
+    inter = max(0.0, x2 - x1) * max(0.0, y2 - y1)
+    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
+    return float(inter / union) if union > 0 else 0.0

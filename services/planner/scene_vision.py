@@ -1,0 +1,264 @@
+"""What the embedded planner sees: the objects on the table of a head image, by classical vision.
+
+Objects are what differs from the table: either a picture of the empty table under the same camera (taken
+once at set-up, as bin-picking cells do) or, without one, the table estimated from the image itself by a
+median filter much wider than any object (good on plain tables, not on busy cloths). Foreground regions
+inside the workspace become objects; each is described by its colour name (nearest named colour after a
+white balance from the table's brightest part), a shape class from its silhouette, a size class and its
+place on the table (right/centre/left, as the paper's prompt orders grasps; front/back).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from .workspace import region_mask
+
+SCALE = 2  # detection runs on a half-size image: ~4× faster, objects are still ≥10 px across
+MEDIAN_KERNEL = 61  # [px at half size] wider than any object, so the median is the table
+DIFF_THRESHOLD = 22.0  # Lab distance from the table that marks an object pixel
+MIN_AREA_FRACTION = 0.0008  # of the image: smaller regions are noise or specks
+MAX_AREA_FRACTION = 0.2  # of the image: larger regions are the arm or a lighting change, not an object
+
+# Reference colours for naming, sRGB 0–255: the median lit-face colour the detector measured, after white
+# balance, on 40 emulator train scenes under white light (flat-shaded sides read darker than the palette);
+# yellow, too rare there to measure, is the palette's at the same brightness. Lab distance picks the nearest.
+NAMED_COLOURS: dict[str, tuple[int, int, int]] = {
+    "red": (119, 16, 8), "green": (30, 120, 40), "blue": (30, 83, 255), "yellow": (225, 200, 30),
+    "orange": (251, 157, 25), "purple": (147, 54, 212), "pink": (141, 71, 108), "white": (149, 156, 160),
+    "black": (30, 38, 24), "brown": (72, 42, 21), "grey": (82, 79, 79),
+}  # fmt: skip
+COLOUR_NAMES: tuple[str, ...] = tuple(NAMED_COLOURS)
+
+# Shape classes a silhouette can tell apart, each with the everyday things that usually look like it; the
+# language side compares a prompt's noun with these words by sentence embedding.
+SHAPE_THINGS: dict[str, str] = {
+    "round": "round ball, fruit, apple, orange, lemon, plum, tomato, peach, kiwi",
+    "tall": "tall bottle, water bottle, soda bottle, juice bottle, drink",
+    "long": "long thin marker, glue stick, sausage, capsule, pen",
+    "flat": "flat snack bag, chips bag, candy bag, packet",
+    "boxy": "box, cookie box, tea box, tissue box, juice box, milk carton",
+    "cylinder": "cylinder can, soda can, cup, mug, jar, yogurt, pudding cup, toy",
+}
+SHAPE_NAMES: tuple[str, ...] = tuple(SHAPE_THINGS)
+SHAPE_WORD = {"round": "round object", "tall": "tall bottle-like object", "long": "long object",
+              "flat": "flat bag", "boxy": "box", "cylinder": "cylindrical object"}  # fmt: skip
+
+
+def _lab(rgb: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(rgb.reshape(-1, 1, 3).astype(np.uint8), cv2.COLOR_RGB2LAB).reshape(-1, 3).astype(np.float32)
+
+
+NAMED_LAB = _lab(np.array(list(NAMED_COLOURS.values()), dtype=np.uint8))
+
+
+def colour_distances(rgb: np.ndarray) -> np.ndarray:
+    """Lab distance of one RGB colour to each named colour (COLOUR_NAMES order); lightness counts half, since
+    shading darkens a side without changing what colour a thing is."""
+    lab = _lab(np.asarray(rgb, dtype=np.float64).clip(0, 255).astype(np.uint8)[None])[0]
+    d = NAMED_LAB - lab
+    d[:, 0] *= 0.5
+    return np.sqrt((d ** 2).sum(axis=1))
+
+
+@dataclass
+class SeenObject:
+    box: np.ndarray  # XYXY pixels of the full-size image
+    mask: np.ndarray  # bool H×W, full size
+    rgb: np.ndarray  # white-balanced median colour
+    colour: str
+    colour_distances: np.ndarray  # to each of COLOUR_NAMES
+    shape: str
+    size: str  # "small", "medium", "large"
+    centre: tuple[float, float]  # (x, y) pixels
+    fx: float = 0.5  # 0 leftmost … 1 rightmost among the objects of the image
+    fy: float = 0.5  # 0 back … 1 front
+    horizontal: str = ""  # "right", "center", "left" among the objects of the image
+    depth: str = ""  # "front", "middle", "back"
+    crowded: bool = False  # another object close around it (the paper's "blocked or surrounded")
+    neighbours: list[int] = field(default_factory=list)
+
+    @property
+    def area(self) -> int:
+        return int(self.mask.sum())
+
+    def phrase(self) -> str:
+        """How the planner names it: colour, shape, size and place, e.g. "the small red box on the right"."""
+        where = {"right": "on the right", "left": "on the left", "center": "in the middle"}[self.horizontal]
+        depth = {"front": " front", "back": " back", "middle": ""}[self.depth]
+        return f"{self.size} {self.colour} {SHAPE_WORD[self.shape]} {where}{depth and ' at the' + depth}"
+
+
+class TableModel:
+    """The empty table, as a reference picture or estimated per image."""
+
+    def __init__(self, background: np.ndarray | None = None) -> None:
+        self.background = background
+
+    def estimate(self, small: np.ndarray) -> np.ndarray:
+        if self.background is not None:
+            h, w = small.shape[:2]
+            if self.background.shape[:2] != (h * SCALE, w * SCALE):
+                bg = cv2.resize(self.background, (w * SCALE, h * SCALE), interpolation=cv2.INTER_AREA)
+            else:
+                bg = self.background
+            return cv2.resize(bg, (w, h), interpolation=cv2.INTER_AREA)
+        return cv2.medianBlur(small, MEDIAN_KERNEL)
+
+
+def _white_balance(table: np.ndarray, region: np.ndarray) -> np.ndarray:
+    """Per-channel gains that make the brightest tenth of the table white (undoes warm, dark or coloured light)."""
+    pixels = table[region].reshape(-1, 3).astype(np.float32)
+    ref = np.percentile(pixels, 90, axis=0) if len(pixels) else np.full(3, 255.0)
+    return np.clip(235.0 / np.maximum(ref, 1.0), 0.6, 6.0)
+
+
+def _shape_class(mask: np.ndarray) -> str:
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    contour = max(contours, key=cv2.contourArea)
+    area = cv2.contourArea(contour)
+    perimeter = cv2.arcLength(contour, True)
+    (_, _), (rw, rh), _ = cv2.minAreaRect(contour)
+    long_side, short_side = max(rw, rh), max(min(rw, rh), 1.0)
+    aspect = long_side / short_side
+    fill = area / max(rw * rh, 1.0)
+    circularity = 4 * np.pi * area / max(perimeter ** 2, 1.0)
+    x, y, w, h = cv2.boundingRect(contour)
+    if aspect < 1.3 and circularity > 0.8:
+        return "round"
+    if h > 1.7 * w and aspect > 1.9:
+        return "tall"
+    if aspect > 2.2:
+        return "long"
+    if fill > 0.86 and aspect > 1.35:
+        return "flat" if h < 0.6 * w else "boxy"
+    if fill > 0.88:
+        return "boxy"
+    return "cylinder"
+
+
+class SceneVision:
+    def __init__(self, workspace: tuple[float, float, float, float], background: np.ndarray | None = None) -> None:
+        self.workspace = workspace
+        self.table = TableModel(background)
+
+    def foreground(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(object-pixel mask, table estimate, workspace mask), all at half size."""
+        h, w = image.shape[:2]
+        small = cv2.resize(image, (w // SCALE, h // SCALE), interpolation=cv2.INTER_AREA)
+        table = self.table.estimate(small)
+        region = region_mask(self.workspace, small.shape[1], small.shape[0])
+        lab_img = cv2.cvtColor(small, cv2.COLOR_RGB2LAB).astype(np.float32)
+        lab_tab = cv2.cvtColor(table, cv2.COLOR_RGB2LAB).astype(np.float32)
+        diff = lab_img - lab_tab
+        # Relative to the table's lightness, so a dark room's faint objects count as much as a bright room's.
+        light = np.maximum(lab_tab[..., :1], 40.0) / 160.0
+        dist = np.sqrt((diff ** 2).sum(axis=2)) / light[..., 0]
+        fg = (dist > DIFF_THRESHOLD) & region
+        fg = cv2.morphologyEx(fg.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+        fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8)).astype(bool)
+        return fg, table, region
+
+    def objects(self, image: np.ndarray) -> list[SeenObject]:
+        """The objects on the table, right to left (image x descending)."""
+        h, w = image.shape[:2]
+        fg, table, region = self.foreground(image)
+        gains = _white_balance(table, region & ~fg)
+        count, labels, stats, _ = cv2.connectedComponentsWithStats(fg.astype(np.uint8), connectivity=8)
+        small_area = fg.size
+        found: list[SeenObject] = []
+        small = cv2.resize(image, (w // SCALE, h // SCALE), interpolation=cv2.INTER_AREA)
+        balanced = np.clip(small.astype(np.float32) * gains, 0, 255)
+        parts = []
+        for i in range(1, count):
+            area = stats[i, cv2.CC_STAT_AREA]
+            if not (MIN_AREA_FRACTION * small_area <= area <= MAX_AREA_FRACTION * small_area):
+                continue
+            parts += _split_by_colour(labels == i, balanced, MIN_AREA_FRACTION * small_area)
+        for part in parts:
+            inner = cv2.erode(part.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+            pixels = np.clip(small[inner if inner.sum() >= 8 else part].astype(np.float32) * gains, 0, 255)
+            # The lit faces show the colour; sides in shade read darker (brown as black, white as grey).
+            light = pixels.max(axis=1)
+            rgb = np.median(pixels[light >= np.percentile(light, 60)], axis=0)
+            dists = colour_distances(rgb)
+            full = cv2.resize(part.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
+            ys, xs = np.nonzero(full)
+            box = np.array([xs.min(), ys.min(), xs.max() + 1, ys.max() + 1], dtype=np.float64)
+            found.append(SeenObject(box=box, mask=full, rgb=rgb, colour=COLOUR_NAMES[int(np.argmin(dists))],
+                                    colour_distances=dists, shape=_shape_class(part), size="",
+                                    centre=(float(xs.mean()), float(ys.mean()))))
+        _describe_layout(found, w, h)
+        return sorted(found, key=lambda o: -o.centre[0])
+
+
+SPLIT_SEPARATION = 12.0  # chromaticity distance (×100) between two colour clusters that makes two objects
+SPLIT_MIN_SHARE = 0.15  # each cluster's share of the region for a split
+SPLIT_COHERENCE = 0.7  # share of a cluster in its largest piece: below it the two colours are a pattern
+
+
+def _split_by_colour(part: np.ndarray, rgb: np.ndarray, min_area: float) -> list[np.ndarray]:
+    """One region as one or more objects: objects that touch in the image but differ in colour are separated
+    by 2-means on chromaticity (r, g over r+g+b, so a face in shade is the same colour as one in light) with a
+    little lightness (white beside black); a pattern, whose colours interleave in many pieces, stays one
+    object; pieces too small to be an object go back to their largest neighbour."""
+    pixels = rgb[part].astype(np.float32)
+    if len(pixels) < 2 * min_area:
+        return [part]
+    total = pixels.sum(axis=1, keepdims=True) + 1.0
+    feats = np.concatenate([100.0 * pixels[:, :2] / total, 0.08 * pixels.max(axis=1, keepdims=True)], axis=1)
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 0.5)
+    _, assign, centres = cv2.kmeans(feats, 2, None, criteria, 2, cv2.KMEANS_PP_CENTERS)
+    share = np.bincount(assign.ravel(), minlength=2) / len(assign)
+    if np.linalg.norm(centres[0] - centres[1]) < SPLIT_SEPARATION or share.min() < SPLIT_MIN_SHARE:
+        return [part]
+    cluster = np.full(part.shape, -1, dtype=np.int32)
+    cluster[part] = assign.ravel()
+    pieces = []
+    for k in (0, 1):
+        n, lbl, st, _ = cv2.connectedComponentsWithStats((cluster == k).astype(np.uint8), connectivity=8)
+        if n <= 1 or st[1:, cv2.CC_STAT_AREA].max() < SPLIT_COHERENCE * st[1:, cv2.CC_STAT_AREA].sum():
+            return [part]
+        pieces += [lbl == j for j in range(1, n)]
+    big = [p for p in pieces if p.sum() >= min_area]
+    if len(big) < 2:
+        return [part]
+    kernel = np.ones((3, 3), np.uint8)
+    for p in pieces:
+        if p.sum() >= min_area:
+            continue
+        grown = cv2.dilate(p.astype(np.uint8), kernel).astype(bool)
+        touching = [b for b in big if (b & grown).any()]
+        target = max(touching or big, key=lambda b: b.sum())
+        target |= p
+    opened = [cv2.morphologyEx(b.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool) for b in big]
+    return [b for b in opened if b.sum() >= min_area]
+
+
+def _describe_layout(objects: list[SeenObject], width: int, height: int) -> None:
+    """Size classes by area among typical objects; right/centre/left and front/back by thirds of the objects'
+    spread; crowded when another object is within one object width."""
+    if not objects:
+        return
+    areas = np.array([o.area for o in objects], dtype=np.float64)
+    typical = float(np.median(areas)) if len(objects) >= 3 else width * height * 0.01
+    xs = np.array([o.centre[0] for o in objects])
+    ys = np.array([o.centre[1] for o in objects])
+    x_lo, x_hi = (xs.min(), xs.max()) if np.ptp(xs) > 0.15 * width else (width * 0.3, width * 0.7)
+    y_lo, y_hi = (ys.min(), ys.max()) if np.ptp(ys) > 0.1 * height else (height * 0.3, height * 0.6)
+    for i, obj in enumerate(objects):
+        ratio = obj.area / max(typical, 1.0)
+        obj.size = "small" if ratio < 0.6 else "large" if ratio > 1.6 else "medium"
+        fx = (obj.centre[0] - x_lo) / max(x_hi - x_lo, 1.0)
+        fy = (obj.centre[1] - y_lo) / max(y_hi - y_lo, 1.0)
+        obj.fx, obj.fy = float(np.clip(fx, 0, 1)), float(np.clip(fy, 0, 1))
+        obj.horizontal = "right" if fx > 0.62 else "left" if fx < 0.38 else "center"
+        obj.depth = "front" if fy > 0.62 else "back" if fy < 0.38 else "middle"
+        bw = obj.box[2] - obj.box[0]
+        for j, other in enumerate(objects):
+            if j != i and np.hypot(obj.centre[0] - other.centre[0], obj.centre[1] - other.centre[1]) < 1.2 * bw:
+                obj.neighbours.append(j)
+        obj.crowded = len(obj.neighbours) >= 2
