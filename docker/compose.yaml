@@ -53,3 +53,21 @@ services:
       interval: 5s
       timeout: 3s
       retries: 30
+
+  perception:
+    <<: *dexgrasp
+    command: ["perception"]
+    ports: ["50053:50053", "8053:8053"]
+    environment:
+      DEXGRASP_PERCEPTION_HOST: 0.0.0.0
+      DEXGRASP_PERCEPTION_GRPC_PORT: "50053"
+      DEXGRASP_PERCEPTION_HTTP_PORT: "8053"
+      DEXGRASP_PERCEPTION_AUTH_TOKEN: ${DEXGRASP_TOKEN:?set DEXGRASP_TOKEN}
+      DEXGRASP_PERCEPTION_SEGMENTER: classical
+      # For SAM: DEXGRASP_PERCEPTION_SEGMENTER=sam and DEXGRASP_PERCEPTION_SAM_MODEL_DIR=/models/sam with the
+      # weights mounted read-only (volumes: ["./models:/models:ro"]).
+    healthcheck:
+      test: ["CMD", "python", "-m", "services.cli.main", "status", "--only", "perception", "--address", "127.0.0.1:50053"]
+      interval: 5s
+      timeout: 3s
+      retries: 30

@@ -32,6 +32,7 @@ SERVICES: dict[str, ServiceEntry] = {
     for entry in (
         ServiceEntry("robot", "services.robot.service"),
         ServiceEntry("planner", "services.planner.service"),
+        ServiceEntry("perception", "services.perception.service"),
     )
 }
 

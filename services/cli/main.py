@@ -77,9 +77,10 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate = sub.add_parser("eval", help="evaluate parts in the emulator under the paper's protocol")
     eval_sub = evaluate.add_subparsers(dest="eval_command", required=True)
     data_commands.register_eval(eval_sub)
-    from . import eval_planner
+    from . import eval_perception, eval_planner
 
     eval_planner.register(eval_sub)
+    eval_perception.register(eval_sub)
     return parser
 
 

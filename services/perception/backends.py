@@ -1,0 +1,54 @@
+"""What a perception backend provides, and the one place that builds the configured ones.
+
+A segmenter turns a box into a mask; a tracker starts a track from a mask, and the track follows it frame by
+frame. Backends receive validated input (RGB uint8 H×W×3, a box inside the image, a bool mask of the image's
+size); the core does the validation and the sessions.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from .settings import PerceptionSettings
+
+
+class Segmenter(Protocol):
+    name: str
+
+    def segment(self, image: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, float]:
+        """(bool H×W mask, score in [0, 1]) of the object in the XYXY box."""
+
+
+class Track(Protocol):
+    def step(self, image: np.ndarray) -> tuple[np.ndarray, float]:
+        """(bool H×W mask, confidence in [0, 1]) of the tracked object in the next frame."""
+
+    def close(self) -> None: ...
+
+
+class Tracker(Protocol):
+    name: str
+
+    def start(self, image: np.ndarray, mask: np.ndarray) -> Track: ...
+
+
+def build_segmenter(settings: PerceptionSettings) -> Segmenter:
+    if settings.segmenter == "sam":
+        from .sam_segmenter import SamSegmenter
+
+        return SamSegmenter(settings.sam_model_dir, device=settings.device)
+    from .classical_segmenter import ClassicalSegmenter
+
+    return ClassicalSegmenter()
+
+
+def build_tracker(settings: PerceptionSettings) -> Tracker:
+    if settings.tracker == "cutie":
+        from .cutie_tracker import CutieTracker
+
+        return CutieTracker(settings.cutie_weights, device=settings.device)
+    from .classical_tracker import ClassicalTracker
+
+    return ClassicalTracker()

@@ -1,0 +1,181 @@
+"""Perception measured against the emulator's ground-truth segmentation (`dexgrasp eval perception`).
+
+Two measurements, both through the perception API (the core in-process or a client of a served instance):
+- segmentation: every visible object of every scene, `segment` from its ground-truth box, IoU with its mask;
+- tracking: recorded grasp episodes of the scripted expert (head frames and the target's ground-truth mask
+  at every 20 Hz step; the hand occludes the object, then lifts it), `start` from the first frame's
+  ground-truth box, `step` on every later frame, IoU per frame. With a disturbance the target is shifted on
+  the table mid-approach (before the hand closes) and the recovery time is the time from the move to the
+  first frame whose IoU is back at `RECOVERED_IOU`.
+Results are grouped per condition, "background/lighting".
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from typing import Any, Iterable, Iterator, Protocol
+
+import numpy as np
+
+from .masks import iou, mask_box
+
+MIN_OBJECT_PIXELS = 30  # objects hidden behind others down to a sliver are not something a planner would box
+RECOVERED_IOU = 0.5
+DISTURB_STEP = 25  # control step of the move: mid-approach, well before the hand closes (step ~44)
+DISTURB_DISTANCE_M = 0.04  # the issue asks for 3–5 cm
+
+
+class PerceptionAPI(Protocol):
+    def segment(self, image: np.ndarray, box: np.ndarray) -> Any: ...
+    def start(self, image: np.ndarray, *, mask: np.ndarray | None = None, box: np.ndarray | None = None) -> Any: ...
+    def step(self, session_id: str, image: np.ndarray) -> Any: ...
+    def stop(self, session_id: str) -> None: ...
+
+
+def condition(scene) -> str:
+    return f"{scene.background}/{scene.lighting}"
+
+
+# --- segmentation ----------------------------------------------------------------------------------------
+
+@dataclass
+class SegmentationItem:
+    scene_id: str
+    condition: str
+    object_name: str
+    image: np.ndarray
+    mask: np.ndarray
+
+
+def segmentation_items(scenes: Iterable, camera_size: tuple[int, int] | None = None) -> Iterator[SegmentationItem]:
+    """Every object of every scene that shows at least `MIN_OBJECT_PIXELS` in the head view."""
+    from sim_robot.emulator import Emulator
+
+    sizes = {"head": camera_size} if camera_size else None
+    for scene in scenes:
+        with Emulator(scene, camera_sizes=sizes) as emu:
+            image, seg = emu.render("head"), emu.render("head", "segmentation")
+            for index, name in enumerate(emu.object_names):
+                mask = seg == index
+                if np.count_nonzero(mask) >= MIN_OBJECT_PIXELS:
+                    yield SegmentationItem(scene.id, condition(scene), name, image, mask)
+
+
+def evaluate_segmentation(api: PerceptionAPI, items: Iterable[SegmentationItem]) -> list[dict]:
+    rows = []
+    for item in items:
+        box = mask_box(item.mask)
+        start = time.perf_counter()
+        result = api.segment(item.image, box)
+        ms = (time.perf_counter() - start) * 1e3
+        rows.append(dict(scene=item.scene_id, condition=item.condition, object=item.object_name,
+                         box=[float(v) for v in box], iou=round(iou(result.mask, item.mask), 4),
+                         score=round(float(result.score), 4), latency_ms=round(ms, 2)))
+    return rows
+
+
+# --- tracking --------------------------------------------------------------------------------------------
+
+@dataclass
+class RecordedEpisode:
+    scene_id: str
+    condition: str
+    target: str
+    frames: list[np.ndarray]  # head RGB, one per control step, the first before any motion
+    masks: list[np.ndarray]  # the target's ground-truth head mask per frame
+    moved_at: int | None = None  # index of the first frame after the disturbance
+    step_period_s: float = 0.05
+
+
+def record_episode(scene, seed: int = 0, *, disturb: bool = False,
+                   camera_size: tuple[int, int] | None = None) -> RecordedEpisode:
+    """The scripted expert grasping the scene's target, with head frames and ground-truth masks per step.
+
+    With `disturb`, the target is shifted by `DISTURB_DISTANCE_M` in a seeded horizontal direction at
+    `DISTURB_STEP` (the expert re-plans and still grasps it there).
+    """
+    from sim_robot.emulator import Emulator
+    from sim_robot.expert import Expert
+    from sim_robot.spec import ROBOT
+
+    sizes = {"head": camera_size} if camera_size else None
+    target = scene.target or scene.objects[0].name
+    rng = np.random.default_rng(seed)
+    with Emulator(scene, camera_sizes=sizes, seed=seed) as emu:
+        expert = Expert(emu, target, seed=seed)
+        frames, masks, moved_at = [], [], None
+        while True:
+            frames.append(emu.render("head"))
+            masks.append(emu.object_mask(target))
+            if expert.done:
+                break
+            if disturb and len(frames) == DISTURB_STEP:
+                angle = rng.uniform(0, 2 * math.pi)
+                pos, quat = emu.object_pose(target)
+                shift = DISTURB_DISTANCE_M * np.array([math.cos(angle), math.sin(angle), 0.0])
+                emu.set_object_pose(target, pos + shift, quat)
+                moved_at = len(frames)
+            emu.step(expert.act())
+    return RecordedEpisode(scene.id, condition(scene), target, frames, masks, moved_at, ROBOT.control_period)
+
+
+def track_episode(api: PerceptionAPI, episode: RecordedEpisode) -> dict:
+    """Start from the first frame's ground-truth box, step through the rest; per-frame IoU and timings."""
+    box = mask_box(episode.masks[0])
+    session = api.start(episode.frames[0], box=box)
+    ious, step_ms = [iou(session.mask, episode.masks[0])], []
+    try:
+        for frame, truth in zip(episode.frames[1:], episode.masks[1:]):
+            start = time.perf_counter()
+            result = api.step(session.session_id, frame)
+            step_ms.append((time.perf_counter() - start) * 1e3)
+            ious.append(iou(result.mask, truth))
+    finally:
+        api.stop(session.session_id)
+    row = dict(scene=episode.scene_id, condition=episode.condition, object=episode.target, frames=len(ious),
+               track_iou=round(float(np.mean(ious)), 4), min_iou=round(float(np.min(ious)), 4),
+               step_ms_p50=round(float(np.median(step_ms)), 2) if step_ms else 0.0,
+               ious=[round(v, 3) for v in ious])
+    if episode.moved_at is not None:
+        after = [i for i in range(episode.moved_at, len(ious)) if ious[i] >= RECOVERED_IOU]
+        row["disturbed_at_frame"] = episode.moved_at
+        row["recovery_s"] = (round((after[0] - episode.moved_at) * episode.step_period_s, 3) if after else None)
+    return row
+
+
+# --- aggregation -----------------------------------------------------------------------------------------
+
+def aggregate(segmentation: list[dict], tracking: list[dict]) -> dict[str, dict]:
+    """Per condition (and "all"): mean_iou and count for segmentation, track_mean_iou (mean over episodes
+    of each episode's mean IoU) and recovery figures for tracking."""
+    groups: dict[str, dict] = defaultdict(dict)
+    by_cond: dict[str, list[dict]] = defaultdict(list)
+    for row in segmentation:
+        by_cond[row["condition"]].append(row)
+    for cond, rows in [*sorted(by_cond.items()), ("all", segmentation)]:
+        if rows:
+            values = np.array([r["iou"] for r in rows])
+            groups[cond].update(mean_iou=round(float(values.mean()), 4), objects=len(rows),
+                                iou_below_0_5=int((values < 0.5).sum()),
+                                segment_ms_p50=round(float(np.median([r["latency_ms"] for r in rows])), 2))
+    by_cond = defaultdict(list)
+    for row in tracking:
+        by_cond[row["condition"]].append(row)
+    for cond, rows in [*sorted(by_cond.items()), ("all", tracking)]:
+        if not rows:
+            continue
+        out = dict(track_mean_iou=round(float(np.mean([r["track_iou"] for r in rows])), 4), episodes=len(rows),
+                   step_ms_p50=round(float(np.median([r["step_ms_p50"] for r in rows])), 2))
+        disturbed = [r for r in rows if "recovery_s" in r]
+        if disturbed:
+            times = [r["recovery_s"] for r in disturbed]
+            done = [t for t in times if t is not None]
+            out.update(disturbed_episodes=len(disturbed), recovered_within_1s=sum(t <= 1.0 for t in done),
+                       never_recovered=len(times) - len(done),
+                       recovery_s_max=round(max(done), 3) if done else None,
+                       recovery_s_p50=round(float(np.median(done)), 3) if done else None)
+        groups[cond].update(out)
+    return dict(groups)

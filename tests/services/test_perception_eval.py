@@ -1,0 +1,51 @@
+"""`dexgrasp eval perception` end to end on a tiny scene set: the report's shape and its numbers' sense."""
+
+import argparse
+import json
+
+import pytest
+
+from services.cli import eval_perception
+from services.perception.evaluation import aggregate
+
+
+def _parser():
+    parser = argparse.ArgumentParser(prog="dexgrasp")
+    sub = parser.add_subparsers(dest="command", required=True)
+    eval_perception.register(sub.add_parser("eval").add_subparsers(dest="eval_command", required=True))
+    return parser
+
+
+def test_eval_perception_writes_per_item_and_aggregated(tmp_path):
+    out = tmp_path / "report.json"
+    args = _parser().parse_args(["eval", "perception", "--split", "single-seen", "--count", "2", "--seed", "1",
+                                 "--size", "320x240", "--episodes", "1", "--disturbed", "1", "--out", str(out)])
+    assert args.func(args) == 0
+    report = json.loads(out.read_text())
+    seg = report["per_item"]["segmentation"]
+    assert len(seg) == 2 and all(0.0 <= row["iou"] <= 1.0 for row in seg)
+    assert report["aggregated"]["white_table/white"]["objects"] == 2
+    assert report["aggregated"]["all"]["mean_iou"] > 0.7
+    (episode,) = report["per_item"]["tracking"]
+    assert episode["frames"] > 60 and "recovery_s" in episode and episode["disturbed_at_frame"] == 25
+    assert 0.0 <= report["aggregated"]["all"]["track_mean_iou"] <= 1.0
+
+
+def test_eval_needs_a_split_or_a_scene_file(tmp_path):
+    from dexgrasp_client.errors import InvalidArgument
+
+    args = _parser().parse_args(["eval", "perception", "--out", str(tmp_path / "x.json")])
+    with pytest.raises(InvalidArgument, match="--split or --scenes"):
+        args.func(args)
+
+
+def test_aggregate_groups_by_condition():
+    seg = [dict(condition="a/white", iou=1.0, latency_ms=5), dict(condition="a/white", iou=0.5, latency_ms=7),
+           dict(condition="b/dark", iou=0.0, latency_ms=9)]
+    track = [dict(condition="a/white", track_iou=0.8, step_ms_p50=3, recovery_s=0.5),
+             dict(condition="a/white", track_iou=0.6, step_ms_p50=5, recovery_s=None)]
+    result = aggregate(seg, track)
+    assert result["a/white"]["mean_iou"] == 0.75 and result["b/dark"]["iou_below_0_5"] == 1
+    assert result["all"]["objects"] == 3
+    assert result["a/white"]["track_mean_iou"] == 0.7
+    assert result["a/white"]["recovered_within_1s"] == 1 and result["a/white"]["never_recovered"] == 1
