@@ -26,6 +26,12 @@ SIDE_GRASP_HEIGHT = 0.11  # [m] objects at least this tall are grasped from the 
 # their equator and squeeze them out (measured: 0/5 top vs 2/5 side on 7.6-8.8 cm balls and fruit).
 ROUND_FAMILIES = frozenset({"sphere", "fruit"})
 ROUND_SIDE_WIDTH = 0.07  # [m] (width and height)
+# Flat bags and flat fruit (kiwis) are grasped from the side with the palm just above the table: from the top
+# the fingers, which sweep ~7.7 cm below the palm, close above them.
+LOW_SIDE_FAMILIES = frozenset({"bag", "fruit", "capsule"})
+LOW_SIDE_HEIGHT = 0.052  # [m]
+LOW_SIDE_CAPSULE = 0.042  # [m] lying capsules thinner than this (thicker ones: top grasps hold them better)
+LOW_SIDE_PALM_Z = 0.049  # [m] grasp-site height: the palm's lower edge is 4 mm above the table
 LIFT = 0.25  # [m] lift of the hand after closing (the metric needs the object's bottom >= 0.10 m up)
 
 # The thumb stays half rotated until the palm is at the object: in opposition it sticks out ~8 cm.
@@ -51,6 +57,7 @@ class GraspPlan:
     rotation: np.ndarray  # grasp-site orientation (columns: fingers, across, palm normal)
     standoff: np.ndarray  # grasp-site target before the final straight move
     preshape: np.ndarray = field(default_factory=lambda: PRESHAPE.copy())  # hand targets at the end of descend
+    approach_shape: np.ndarray = field(default_factory=lambda: APPROACH_SHAPE.copy())  # hand during the approach
 
 
 def _rot_from_xz(x: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -68,8 +75,64 @@ def _yaw_axes(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return ax / (np.linalg.norm(ax) + 1e-9), ay / (np.linalg.norm(ay) + 1e-9)
 
 
-def plan_grasp(emulator: Emulator, target: str, offset: np.ndarray | None = None, yaw_noise: float = 0.0) -> GraspPlan:
-    """Grasp pose for the object's current pose: top grasp for low objects, side grasp for tall ones."""
+# Footprints (hand x = fingers, hand z = approach for side grasps / hand y for top grasps) of the open hand that
+# must stay clear of neighbours, in the hand frame [m]: thumb back to fingertips, and across the palm.
+_TOP_FOOTPRINT = ((-0.085, 0.155), (-0.055, 0.055))
+_SIDE_FOOTPRINT_X = (-0.085, 0.175)
+_SIDE_FOOTPRINT_Z = (-0.15, 0.09)  # the approach path behind the palm, thumb/finger reach in front
+ROUND_YAW_FAMILIES = frozenset({"cylinder", "can", "bottle", "sphere", "fruit"})
+
+
+def _neighbour_points(emulator: Emulator, target: str, min_top: float) -> np.ndarray:
+    """Points (N, 2) on the table-plane footprints of the other objects whose top is above `min_top`."""
+    pts = []
+    g = np.linspace(0.0, 1.0, 5)
+    for name in emulator.object_names:
+        if name == target:
+            continue
+        lo, hi = emulator.object_extents(name)
+        if hi[2] < min_top:
+            continue
+        xs, ys = lo[0] + g * (hi[0] - lo[0]), lo[1] + g * (hi[1] - lo[1])
+        pts.append(np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2))
+    return np.concatenate(pts) if pts else np.zeros((0, 2))
+
+
+def _count_inside(pts: np.ndarray, origin: np.ndarray, u: np.ndarray, v: np.ndarray, ur, vr, margin=0.01) -> int:
+    if len(pts) == 0:
+        return 0
+    d = pts - origin[:2]
+    a, b = d @ u[:2], d @ v[:2]
+    return int(np.sum((a > ur[0] - margin) & (a < ur[1] + margin) & (b > vr[0] - margin) & (b < vr[1] + margin)))
+
+
+_IK_CACHE: dict[int, ArmIK] = {}
+
+
+def _reach_error(emulator: Emulator, rot: np.ndarray, targets: list[np.ndarray]) -> float:
+    """Summed IK position error [m] of reaching `targets` in turn from home with orientation `rot`."""
+    key = id(emulator.model)
+    if key not in _IK_CACHE:
+        if len(_IK_CACHE) > 8:
+            _IK_CACHE.clear()
+        _IK_CACHE[key] = ArmIK(emulator.model, "grasp_site", [j.name for j in ROBOT.joints if j.group == "arm"])
+    ik = _IK_CACHE[key]
+    home = np.asarray(ROBOT.home)[ROBOT.arm_slice]
+    q, total = home.copy(), 0.0
+    for t in targets:
+        r = ik.solve(t, rot, q, qpos=emulator.data.qpos, posture=home, iterations=60)
+        q, total = r.q, total + r.pos_error + 0.05 * r.rot_error
+    return total
+
+
+def plan_grasp(emulator: Emulator, target: str, offset: np.ndarray | None = None, yaw_noise: float = 0.0,
+               previous: "GraspPlan | None" = None, check_reach: bool = True) -> GraspPlan:
+    """Grasp pose for the object's current pose: top grasp for low objects, side grasp for tall ones.
+
+    Among the squeeze directions the hand can take (both signs of both horizontal axes where the object fits,
+    more yaws for round objects), the one whose open hand and approach path overlap the fewest neighbours
+    wins, ties going to the direction pointing away from the base. With `previous`, the direction closest to
+    the previous plan's is kept (so re-planning every step does not flip between directions)."""
     pos, quat = emulator.object_pose(target)
     half = emulator.object_half_extents(target)
     lo, hi = emulator.object_extents(target)
@@ -81,39 +144,92 @@ def plan_grasp(emulator: Emulator, target: str, offset: np.ndarray | None = None
     # The squeeze direction is the object's smaller horizontal axis; fingers point away from the base.
     small, large, s_half, l_half = (ax, ay, half[0], half[1]) if half[0] <= half[1] else (ay, ax, half[1], half[0])
     down = np.array([0.0, 0.0, -1.0])
+    up = np.array([0.0, 0.0, 1.0])
     family = _family(emulator, target)
     round_wide = family in ROUND_FAMILIES and 2 * s_half >= ROUND_SIDE_WIDTH and height >= ROUND_SIDE_WIDTH
-    if height >= SIDE_GRASP_HEIGHT or round_wide:
-        # Palm faces the object horizontally; approach along the horizontal axis closest to radial whose
-        # perpendicular span fits in the hand.
-        options = [(large, s_half, l_half), (small, l_half, s_half)]
-        best = None
-        for axis, squeeze_half, depth_half in options:
+    low = (family in LOW_SIDE_FAMILIES and height < LOW_SIDE_HEIGHT and (family != "fruit" or l_half > 1.15 * s_half)
+           and (family != "capsule" or height < LOW_SIDE_CAPSULE))
+    round_yaw = family in ROUND_YAW_FAMILIES and l_half < 1.05 * s_half
+    kind = "side" if (height >= SIDE_GRASP_HEIGHT or round_wide or low) else "top"
+    if kind == "side":
+        z = LOW_SIDE_PALM_Z if low else float(np.clip(0.45 * height, 0.055, 0.11))
+        pts = _neighbour_points(emulator, target, z - 0.06)
+        # (approach direction, squeeze half, depth half)
+        cands = []
+        for axis, squeeze_half, depth_half in ((large, s_half, l_half), (small, l_half, s_half)):
             if 2 * squeeze_half > _MAX_SQUEEZE:
                 continue
             for sign in (1.0, -1.0):
-                a = sign * axis
-                score = a @ radial
-                if best is None or score > best[0]:
-                    best = (score, a, squeeze_half, depth_half)
-        _, approach, squeeze_half, depth_half = best  # type: ignore[misc]
+                cands.append((sign * axis, squeeze_half, depth_half))
+        if round_yaw:
+            cands = [(_rotate_z(radial, k * math.radians(15)), s_half, s_half) for k in range(-6, 7)]
+        best = None
+        for a, squeeze_half, depth_half in cands:
+            if previous is not None and previous.kind == "side":
+                score = float(a @ previous.rotation[:, 2])
+            else:
+                if a @ radial < -0.1:
+                    continue
+                f = np.cross(up, a)
+                c = max(0.0, _FINGER_INNER_X - squeeze_half - 0.006)
+                palm = np.array([centre[0], centre[1], 0.0]) - a * (depth_half + 0.004) - f * c
+                hits = _count_inside(pts, palm, f, a, _SIDE_FOOTPRINT_X, _SIDE_FOOTPRINT_Z)
+                score = float(a @ radial) - 0.2 * hits
+                if check_reach:
+                    g = palm + np.array([0.0, 0.0, z])
+                    so = g - a * 0.10 + np.array([0, 0, 0.02])
+                    hov = so.copy()
+                    hov[2] = max(so[2], emulator.highest_object_top() + 0.13)
+                    score -= 20.0 * _reach_error(emulator, _rot_from_xz(f, a), [hov, so, g])
+            if best is None or score > best[0]:
+                best = (score, a, squeeze_half, depth_half)
+        if best is None:  # nothing reachable from the front: the most radial one
+            best = max(((float(a @ radial), a, sh, dh) for a, sh, dh in cands), key=lambda t: t[0])
+        _, approach, squeeze_half, depth_half = best
         approach = _rotate_z(approach, yaw_noise)
-        fingers = np.cross(np.array([0.0, 0.0, 1.0]), approach)
+        fingers = np.cross(up, approach)
         rot = _rot_from_xz(fingers, approach)
-        z = float(np.clip(0.45 * height, 0.055, 0.11))
+        # Low objects: the palm (vertical, 9 cm tall) almost touches the table, so the lowest finger and the
+        # thumb squeeze them at 1.5-4 cm height, near their middle.
         c = max(0.0, _FINGER_INNER_X - squeeze_half - 0.006)
         grasp = np.array([centre[0], centre[1], z]) - approach * (depth_half + 0.004) - fingers * c
         standoff = grasp - approach * 0.10 + np.array([0, 0, 0.02])
-        kind = "side"
+        # The thumb tip, flexed, would land on wide objects' near side: flex it only as far as it stays behind.
+        back = c - squeeze_half
+        thumb_flexion = float(np.clip((back - 0.012 - _THUMB_TIP_X0) / _THUMB_TIP_DX, 0.0, PRESHAPE[1]))
     else:
-        fingers = small if small @ radial >= 0 else -small
+        cands = [(sign * small, s_half) for sign in (1.0, -1.0)]
+        if 2 * l_half <= 0.085:
+            cands += [(sign * large, l_half) for sign in (1.0, -1.0)]
+        if round_yaw:
+            cands = [(_rotate_z(radial, k * math.radians(30)), s_half) for k in range(-4, 5)]
+        palm_guess = max(hi[2] + 0.004, TOP_PALM_MIN_HEIGHT)
+        pts = _neighbour_points(emulator, target, palm_guess - 0.085)
+        best = None
+        for f, sh in cands:
+            if previous is not None and previous.kind == "top":
+                score = float(f @ previous.rotation[:, 0])
+            else:
+                if f @ radial < -0.5:
+                    continue
+                c = max(0.0, _FINGER_INNER_X - sh - 0.006)
+                palm = np.array([centre[0], centre[1], 0.0]) - f * c
+                hits = _count_inside(pts, palm, f, np.cross(up, f), *_TOP_FOOTPRINT)
+                score = 0.5 * float(f @ radial) - 0.2 * hits - (0.3 if sh > s_half + 1e-6 else 0.0)
+                if check_reach:
+                    g = palm + np.array([0.0, 0.0, palm_guess])
+                    hov = g + np.array([0.0, 0.0, max(0.10, emulator.highest_object_top() + 0.13 - g[2])])
+                    score -= 20.0 * _reach_error(emulator, _rot_from_xz(f, down), [hov, g])
+            if best is None or score > best[0]:
+                best = (score, f, sh)
+        _, fingers, sq_half = best  # type: ignore[misc]
         fingers = _rotate_z(fingers, yaw_noise)
         rot = _rot_from_xz(fingers, down)
-        c = max(0.0, _FINGER_INNER_X - s_half - 0.006)
+        c = max(0.0, _FINGER_INNER_X - sq_half - 0.006)
         # Pre-flex the thumb as far as the object's back side allows (its tip must land behind the object):
         # the more it is flexed, the less it hangs below the palm and the lower the palm may go, so the
         # fingers and thumb reach below the middle of short objects instead of squeezing them out upwards.
-        back = c - s_half  # object's back side in the hand's x [m]
+        back = c - sq_half  # object's back side in the hand's x [m]
         thumb_flexion = float(np.clip((back - 0.012 - _THUMB_TIP_X0) / _THUMB_TIP_DX, *_THUMB_PRESHAPE_RANGE))
         if height < FLAT_HEIGHT:  # flat and wide (bags): the lowest palm matters more than the thumb landing
             thumb_flexion = _THUMB_PRESHAPE_RANGE[1]
@@ -122,7 +238,6 @@ def plan_grasp(emulator: Emulator, target: str, offset: np.ndarray | None = None
         top = hi[2]
         grasp = np.array([centre[0], centre[1], max(top + 0.004, palm_min)]) - fingers * c
         standoff = grasp + np.array([0.0, 0.0, 0.10])
-        kind = "top"
     if offset is not None:
         grasp = grasp + offset
         standoff = standoff + offset
@@ -131,9 +246,14 @@ def plan_grasp(emulator: Emulator, target: str, offset: np.ndarray | None = None
     # every object on the way.
     hover[2] = max(standoff[2], emulator.highest_object_top() + 0.13)
     preshape = PRESHAPE.copy()
-    if kind == "top":
-        preshape[1] = thumb_flexion
-    return GraspPlan(kind=kind, position=grasp, rotation=rot, standoff=standoff, hover=hover, preshape=preshape)
+    approach_shape = APPROACH_SHAPE.copy()
+    preshape[1] = thumb_flexion
+    approach_shape[1] = min(approach_shape[1], thumb_flexion)
+    if kind == "side" and z < 0.07:
+        # Half rotated, the thumb would point down into the table; standing out it points at the object.
+        approach_shape[0] = PRESHAPE[0]
+    return GraspPlan(kind=kind, position=grasp, rotation=rot, standoff=standoff, hover=hover, preshape=preshape,
+                     approach_shape=approach_shape)
 
 
 def _family(emulator: Emulator, target: str) -> str | None:
@@ -219,18 +339,18 @@ class Expert:
         s = _smooth((self.phase_t + 1) / length)
         hand_target = self.q_cmd[self._hand]
         if name in ("transfer", "approach", "descend"):
-            self.plan = plan_grasp(self.em, self.target, self.offset, self.yaw_noise)
+            self.plan = plan_grasp(self.em, self.target, self.offset, self.yaw_noise, previous=self.plan)
         p0, r0 = self._phase_start_pose
         if name == "transfer":
             pos = p0 + s * (self.plan.hover - p0) + np.array([0.0, 0.0, 0.05 * math.sin(math.pi * s)])
             rot = _slerp_mat(r0, self.plan.rotation, s)
-            hand_target = OPEN + s * (APPROACH_SHAPE - OPEN)
+            hand_target = OPEN + s * (self.plan.approach_shape - OPEN)
         elif name == "approach":
             pos, rot = p0 + s * (self.plan.standoff - p0), _slerp_mat(r0, self.plan.rotation, s)
-            hand_target = APPROACH_SHAPE
+            hand_target = self.plan.approach_shape
         elif name == "descend":
             pos, rot = p0 + s * (self.plan.position - p0), _slerp_mat(r0, self.plan.rotation, s)
-            hand_target = APPROACH_SHAPE + s * (self.plan.preshape - APPROACH_SHAPE)
+            hand_target = self.plan.approach_shape + s * (self.plan.preshape - self.plan.approach_shape)
         elif name == "close":
             pos, rot = self.plan.position, self.plan.rotation
             hand_target = self.plan.preshape + s * (CLOSED - self.plan.preshape)

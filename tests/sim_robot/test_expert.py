@@ -44,7 +44,7 @@ def test_actions_respect_speed_limits():
     assert 70 <= ex.t <= 90
 
 
-_KNOWN_WEAK = {"bag": "flat bags (3-5 cm tall, 7-9 cm wide) are not lifted yet (known limitation, README)"}
+_KNOWN_WEAK: dict[str, str] = {}  # family -> reason, for families the expert cannot grasp yet (none now)
 
 
 @pytest.mark.parametrize("family", [pytest.param(f, marks=pytest.mark.xfail(reason=_KNOWN_WEAK[f], strict=False))
@@ -56,7 +56,6 @@ def test_expert_grasps_one_object_per_family(family):
     assert res.actions.shape == (res.steps, 13) and res.steps <= 100
 
 
-@pytest.mark.xfail(reason="balls wider than ~7.5 cm roll out of the grasp (known limitation, README)", strict=False)
 def test_expert_grasps_large_ball():
     scene = library_object_at("brown_tennis_ball_01", *FAMILY_POSES[4])
     assert run_episode(Emulator(scene), scene.target, seed=0, hold_seconds=2.0).success
