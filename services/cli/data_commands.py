@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 
 from dexgrasp_client.errors import InvalidArgument
@@ -26,12 +27,19 @@ def _collect(args: argparse.Namespace) -> int:
 
 
 def _eval_grasp(args: argparse.Namespace) -> int:
+    from services.controller.eval_policy import POLICY_NAME, ControllerPolicyFactory
     from sim_robot.evaluation import evaluate_grasp
     from sim_robot.recorder import parse_resolution
-
     from sim_robot.scene_errors import SceneError
 
     scenes = None
+    policy, resolution = args.policy, parse_resolution(args.resolution) if args.resolution else None
+    if args.policy == POLICY_NAME:
+        policy = ControllerPolicyFactory(controller=args.controller, checkpoint=args.checkpoint or "",
+                                         token=os.environ.get("DEXGRASP_TOKEN", ""))
+        resolution = resolution or policy.resolution()
+    elif args.controller != "local" or args.checkpoint:
+        raise InvalidArgument("--controller and --checkpoint apply to --policy controller")
     try:
         if args.scenes:
             from sim_robot.scene import load_scenes
@@ -40,9 +48,9 @@ def _eval_grasp(args: argparse.Namespace) -> int:
         elif args.episodes is None:
             raise InvalidArgument("--episodes is required with --split")
         results = evaluate_grasp(
-            args.policy, split=None if scenes is not None else args.split, scenes=scenes, episodes=args.episodes,
+            policy, split=None if scenes is not None else args.split, scenes=scenes, episodes=args.episodes,
             seed=args.seed, workers=args.workers, attempts=args.attempts, max_steps=args.max_steps,
-            hold_seconds=args.hold, resolution=parse_resolution(args.resolution) if args.resolution else None,
+            hold_seconds=args.hold, resolution=resolution,
         )
     except (SceneError, ValueError, OSError) as exc:
         raise InvalidArgument(str(exc)) from exc
@@ -82,7 +90,13 @@ def register_eval(ev: argparse._SubParsersAction) -> None:
     from sim_robot.splits import SPLIT_NAMES
 
     p = ev.add_parser("grasp", help="grasp success under the paper's metric, success@1/@2/@3 per condition")
+    import services.controller.eval_policy  # noqa: F401  registers "controller" (imports no torch until used)
+
     p.add_argument("--policy", default="expert", choices=sorted(POLICIES))
+    p.add_argument("--controller", default="local",
+                   help="with --policy controller: 'local' (checkpoint in-process) or grpc://HOST:PORT")
+    p.add_argument("--checkpoint", help="with --policy controller and a local controller: checkpoint directory "
+                                        "(default: the shipped one)")
     source = p.add_mutually_exclusive_group(required=True)
     source.add_argument("--split", choices=list(SPLIT_NAMES))
     source.add_argument("--scenes", help="a scene file (.json/.yaml, one scene or a list) instead of a split")

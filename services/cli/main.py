@@ -69,11 +69,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timeout", type=float, default=1.0)
     p.set_defaults(func=_status)
 
-    from . import data_commands, demo, sim_commands
+    from . import data_commands, demo, sim_commands, train_command
 
     sim_commands.register(sub)
     demo.register(sub)
     data_commands.register(sub)
+    train_command.register(sub)
     evaluate = sub.add_parser("eval", help="evaluate parts in the emulator under the paper's protocol")
     eval_sub = evaluate.add_subparsers(dest="eval_command", required=True)
     data_commands.register_eval(eval_sub)

@@ -1,0 +1,102 @@
+"""`dexgrasp train`: train the diffusion controller on demonstrations; `dexgrasp import-demos`: bring your own.
+
+    dexgrasp train --preset cpu --data runs/data/train_320x240 --out runs/controller_cpu
+    torchrun --nproc_per_node 2 -m services.cli.main train --preset cpu --data DIR --out DIR   # DDP
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+
+
+def _train(args: argparse.Namespace) -> int:
+    from services.controller.training import TrainOptions, train
+
+    fields = {f.name for f in dataclasses.fields(TrainOptions)}
+    options = TrainOptions(**{k: v for k, v in vars(args).items() if k in fields and v is not None})
+    summary = train(options)
+    print(json.dumps(summary))
+    return 0
+
+
+def _import(args: argparse.Namespace) -> int:
+    from services.controller.importers import import_paper_zarr
+
+    report = import_paper_zarr(args.source, args.out, bgr=args.bgr, split=args.split)
+    print(json.dumps(report))
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from services.controller.training import export
+
+    print(export(args.checkpoint, args.out, ema=not args.raw))
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from services.controller.presets import PRESETS
+    from services.controller.training import TrainOptions
+
+    d = TrainOptions(preset="", data="", out="")
+    p = sub.add_parser("train", help="train the diffusion controller on a demonstration dataset",
+                       description="Train (or resume, when OUT/last exists) the diffusion controller. Multi-process "
+                                   "DDP: run under torchrun.")
+    p.add_argument("--preset", required=True, choices=sorted(PRESETS))
+    p.add_argument("--data", required=True, help="dataset directory (docs/controller.md)")
+    p.add_argument("--out", required=True, help="run directory: checkpoints last/ and final/, train_log.jsonl")
+    p.add_argument("--steps", type=int, default=d.steps, help="optimizer steps in total")
+    p.add_argument("--batch-size", dest="batch_size", type=int, default=d.batch_size, help="per process")
+    p.add_argument("--lr", type=float, default=d.lr)
+    p.add_argument("--weight-decay", dest="weight_decay", type=float, default=d.weight_decay)
+    p.add_argument("--warmup-steps", dest="warmup_steps", type=int, default=d.warmup_steps)
+    p.add_argument("--grad-clip", dest="grad_clip", type=float, default=d.grad_clip)
+    p.add_argument("--ema", dest="ema_decay", type=float, default=d.ema_decay, help="EMA decay (0: off)")
+    p.add_argument("--seed", type=int, default=d.seed)
+    p.add_argument("--val-fraction", dest="val_fraction", type=float, default=d.val_fraction,
+                   help="episodes held out for the validation loss")
+    p.add_argument("--val-every", dest="val_every", type=int, default=d.val_every)
+    p.add_argument("--val-samples", dest="val_samples", type=int, default=d.val_samples)
+    p.add_argument("--checkpoint-every", dest="checkpoint_every", type=int, default=d.checkpoint_every)
+    p.add_argument("--precision", choices=["auto", "bf16", "fp32"], default=d.precision)
+    p.add_argument("--cache-dir", dest="cache_dir", default=d.cache_dir, help="feature cache (default OUT/feature_cache)")
+    p.add_argument("--aug-variants", dest="aug_variants", type=int, default=d.aug_variants,
+                   help="cached feature variants per frame: 1 clean + N-1 colour-jittered")
+    p.add_argument("--no-immiscible", dest="immiscible", action="store_false", default=True)
+    p.add_argument("--device", default=d.device)
+    p.add_argument("--threads", type=int, default=d.threads, help="torch threads per process (0: default)")
+    p.add_argument("--no-progress", dest="progress", action="store_false", default=True)
+    p.add_argument("--stop-after", dest="stop_after", type=int, default=d.stop_after,
+                   help="run this many steps now, checkpoint and exit (resume later); 0: to --steps")
+    p.add_argument("--overrides", default="", help='JSON of preset fields to change, e.g. \'{"horizon": 32}\'')
+    p.set_defaults(func=_train)
+
+    p = sub.add_parser("export-controller", help="a shippable checkpoint (weights + config) from a training one")
+    p.add_argument("checkpoint", help="a training checkpoint directory, e.g. RUN/last")
+    p.add_argument("--out", required=True)
+    p.add_argument("--raw", action="store_true", help="the raw weights even when EMA weights are stored")
+    p.set_defaults(func=_export)
+
+    p = sub.add_parser("import-demos", help="convert the paper code's zarr demonstrations into a dataset")
+    p.add_argument("source", help="zarr store with data/{action,right_state,rgbm,right_cam_img}, meta/episode_ends")
+    p.add_argument("--out", required=True, help="dataset directory to write")
+    p.add_argument("--bgr", action="store_true", help="the source images are BGR (converted to RGB)")
+    p.add_argument("--split", default="imported", help="split name recorded for the episodes")
+    p.set_defaults(func=_import)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m services.cli.train_command train ...` (what `torchrun` launches; same as `dexgrasp train`)."""
+    import logging
+
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    parser = argparse.ArgumentParser(prog="python -m services.cli.train_command")
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

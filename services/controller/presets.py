@@ -1,0 +1,99 @@
+"""Hyper-parameter presets of the diffusion controller, defined once (paper Appendix A, Table "Hyper-parameters").
+
+`paper` is the paper's model (DINOv2 B/14 head + L/14 wrist at 518 px, DiT 1024×12, 163M trainable parameters,
+for GPUs). `cpu` is the offline default, sized to denoise a chunk inside the real-time budget on a 2-core CPU;
+`cpu-trainable` swaps its fixed encoders for small trainable ones (the paper's encoder ablation).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+from dataclasses import dataclass
+from typing import Any
+
+from dexgrasp_client.errors import InvalidArgument
+from services.features.encoders import CONV_SMALL, PATCH_DESCRIPTORS
+
+ROBOT_DOF = 13  # the paper's state/action layout: 7 arm joints then 6 hand joints (sim_robot.spec)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    preset: str
+    hidden: int  # common width of condition and action tokens
+    layers: int  # DiT blocks
+    heads: int
+    mlp_ratio: float  # DiT MLP width / hidden (the paper's code: 1)
+    head_encoder: str  # encoder ids (services.features.encoders)
+    wrist_encoder: str
+    image_size: int  # encoders' square input side [px]; the mask is resized to it too
+    mask_vit_layers: int  # the randomly initialised mask ViT
+    mask_vit_heads: int
+    horizon: int = 64  # H: actions per chunk
+    action_dim: int = ROBOT_DOF
+    state_dim: int = ROBOT_DOF
+    attn_dropout: float = 0.1
+    # diffusers DDIMScheduler, the paper's table
+    train_steps: int = 50
+    inference_steps: int = 16
+    beta_start: float = 1e-4
+    beta_end: float = 0.02
+    beta_schedule: str = "squaredcos_cap_v2"
+    clip_sample: bool = True
+    set_alpha_to_one: bool = True
+    steps_offset: int = 0
+    prediction_type: str = "epsilon"
+    # receding horizon
+    execute_steps: int = 6
+    control_hz: float = 20.0
+
+    def __post_init__(self) -> None:
+        if self.hidden % self.heads:
+            raise InvalidArgument(f"hidden {self.hidden} must be divisible by heads {self.heads}")
+        if not 0 < self.execute_steps <= self.horizon:
+            raise InvalidArgument(f"execute_steps {self.execute_steps} must be in 1..horizon ({self.horizon})")
+        if not 0 < self.inference_steps <= self.train_steps:
+            raise InvalidArgument(f"inference_steps {self.inference_steps} must be in 1..train_steps "
+                                  f"({self.train_steps})")
+        if self.prediction_type != "epsilon":
+            raise InvalidArgument(f"prediction_type {self.prediction_type!r}: the controller predicts noise "
+                                  "('epsilon'), as in the paper")
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> "ControllerConfig":
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise InvalidArgument(f"controller config: unknown fields {unknown}; known: {sorted(names)}")
+        return cls(**data)
+
+    def replace(self, **changes: Any) -> "ControllerConfig":
+        return dataclasses.replace(self, **changes)
+
+
+PRESETS: dict[str, ControllerConfig] = {
+    c.preset: c
+    for c in (
+        ControllerConfig(preset="paper", hidden=1024, layers=12, heads=8, mlp_ratio=1.0,
+                         head_encoder="dinov2-vitb14", wrist_encoder="dinov2-vitl14", image_size=518,
+                         mask_vit_layers=4, mask_vit_heads=12),
+        ControllerConfig(preset="cpu", hidden=128, layers=4, heads=4, mlp_ratio=2.0,
+                         head_encoder=PATCH_DESCRIPTORS, wrist_encoder=PATCH_DESCRIPTORS, image_size=112,
+                         mask_vit_layers=2, mask_vit_heads=4),
+        ControllerConfig(preset="cpu-trainable", hidden=128, layers=4, heads=4, mlp_ratio=2.0,
+                         head_encoder=CONV_SMALL, wrist_encoder=CONV_SMALL, image_size=112,
+                         mask_vit_layers=2, mask_vit_heads=4),
+    )
+}
+
+
+def preset(name: str, **overrides: Any) -> ControllerConfig:
+    if name not in PRESETS:
+        near = difflib.get_close_matches(name, PRESETS, n=1)
+        hint = f" (did you mean {near[0]!r}?)" if near else ""
+        raise InvalidArgument(f"unknown controller preset {name!r}{hint}; available: {sorted(PRESETS)}")
+    return PRESETS[name].replace(**overrides) if overrides else PRESETS[name]

@@ -1,0 +1,397 @@
+"""Training the controller on demonstrations (paper Appendix A): ε-prediction MSE with Immiscible noise.
+
+AdamW (lr 1e-4, wd 1e-4, betas 0.95/0.999), cosine schedule with linear warm-up, optional bf16 autocast,
+gradient clipping, optional EMA, validation loss on held-out episodes, checkpoints every N steps (resume
+continues from the last one exactly: batches and noise of step s are drawn from generators seeded by
+(seed, s, rank), so no RNG state needs saving), and multi-process DDP under `torchrun` (gloo on CPU, NCCL on
+GPUs), each rank drawing its own batches. Frozen encoders' features come from the feature cache; trainable
+encoders see jittered frames read from the dataset.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.distributed as dist
+import torch.nn.functional as F
+from diffusers.optimization import get_cosine_schedule_with_warmup
+from tqdm import tqdm
+
+from dexgrasp_client.errors import FailedPrecondition, InvalidArgument
+
+from . import checkpoint as ckpt
+from .augment import ColorJitter
+from .data import LowDim, action_windows, fingerprint, open_dataset, split_episodes
+from .diffusion import immiscible_noise, make_scheduler
+from .feature_cache import FeatureCache
+from .model import ControllerModel
+from .policy import build_model, mask_pixels
+from .presets import ControllerConfig, preset
+from services.features.encoders import Encoder, build_encoder, to_pixels
+
+log = logging.getLogger("dexgrasp.train")
+LAST = "last"  # checkpoint with training state, replaced every `checkpoint_every` steps
+FINAL = "final"  # the model to ship (EMA weights when EMA is on)
+LOG_FILE = "train_log.jsonl"
+
+
+@dataclass
+class TrainOptions:
+    preset: str
+    data: str
+    out: str
+    steps: int = 20000
+    batch_size: int = 48  # per process
+    lr: float = 1e-4
+    weight_decay: float = 1e-4
+    beta1: float = 0.95
+    beta2: float = 0.999
+    warmup_steps: int = 2000
+    grad_clip: float = 1.0
+    ema_decay: float = 0.0  # 0: no EMA
+    seed: int = 42
+    val_fraction: float = 0.05
+    val_every: int = 500
+    val_samples: int = 256
+    checkpoint_every: int = 500
+    precision: str = "auto"  # "bf16", "fp32", "auto" (bf16 on CUDA, fp32 on CPU)
+    cache_dir: str = ""  # default: <out>/feature_cache
+    aug_variants: int = 3  # cached feature variants per frame: 1 clean + (n-1) colour-jittered
+    immiscible: bool = True
+    device: str = "cpu"
+    threads: int = 0
+    progress: bool = True
+    stop_after: int = 0  # stop (with a checkpoint) after this many steps of this invocation; 0: run to `steps`
+    overrides: str = ""  # JSON object of ControllerConfig fields to override (e.g. '{"horizon": 32}')
+
+
+# --------------------------------------------------------------------------------------------- processes
+@dataclass(frozen=True)
+class Process:
+    rank: int
+    world: int
+    device: torch.device
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
+
+
+def _setup_process(device: str) -> Process:
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world > 1 and not dist.is_initialized():
+        backend = "nccl" if device.startswith("cuda") else "gloo"
+        dist.init_process_group(backend)
+    rank = dist.get_rank() if dist.is_initialized() else 0
+    if device.startswith("cuda") and world > 1:
+        device = f"cuda:{int(os.environ.get('LOCAL_RANK', rank))}"
+    return Process(rank, world, torch.device(device))
+
+
+def _all_mean(value: float, proc: Process) -> float:
+    if proc.world == 1:
+        return value
+    t = torch.tensor([value], dtype=torch.float64)
+    dist.all_reduce(t)
+    return float(t.item()) / proc.world
+
+
+# ------------------------------------------------------------------------------------------------ batches
+class BatchSource:
+    """Draws training/validation batches: cached frozen features, or raw frames for trainable encoders."""
+
+    def __init__(self, model: ControllerModel, dataset, episodes: list[int], low: LowDim,
+                 cache: FeatureCache | None, frozen: dict[str, Encoder]) -> None:
+        self.model, self.dataset, self.episodes, self.low = model, dataset, episodes, low
+        self.index = low.index()
+        self.windows = [action_windows(a, model.config.horizon) for a in low.actions]
+        self.cached = cache.open(episodes) if cache is not None else None
+        self.frozen = frozen
+        self.jitter = ColorJitter()
+        self.size = model.head_spec.input_size
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def draw(self, rng: np.random.Generator, count: int, augment: bool) -> dict[str, torch.Tensor]:
+        rows = self.index[rng.integers(0, len(self.index), count)]
+        pos, steps = rows[:, 0], rows[:, 1]
+        out = {"state": torch.from_numpy(np.stack([self.low.states[p][t] for p, t in zip(pos, steps)])),
+               "actions": torch.from_numpy(np.stack([self.windows[p][t] for p, t in zip(pos, steps)]))}
+        if self.cached is not None:
+            variants = (rng.integers(0, self.cached.variants, count) if augment
+                        else np.zeros(count, dtype=np.int64))
+            for cam in ("head", "wrist"):
+                out[cam] = self.cached.gather(cam, pos, steps, variants).float()
+            out["mask"] = self.cached.gather_masks(pos, steps)
+            return out
+        generator = torch.Generator().manual_seed(int(rng.integers(1 << 31)))
+        frames = {cam: [] for cam in ("head", "wrist", "mask")}
+        for p, t in zip(pos, steps):
+            step = self.dataset.step(self.episodes[p], int(t))
+            for cam in frames:
+                frames[cam].append(step[cam])
+        for cam in ("head", "wrist"):
+            pixels = to_pixels(np.stack(frames[cam]), self.size)
+            if augment:
+                pixels = self.jitter(pixels, generator)
+            out[cam] = pixels
+        out["mask"] = mask_pixels(np.stack(frames["mask"]), self.size)
+        return out
+
+
+def _tokens(model: ControllerModel, frozen: dict[str, Encoder], camera: str, x: torch.Tensor,
+            cached: bool) -> torch.Tensor:
+    if cached:
+        return x
+    trainable = model.head_encoder if camera == "head" else model.wrist_encoder
+    if trainable is not None:
+        return trainable(x)
+    with torch.no_grad():
+        return frozen[camera](x)
+
+
+def diffusion_loss(model: ControllerModel, frozen: dict[str, Encoder], batch: dict[str, torch.Tensor],
+                   normalizer, scheduler, generator: torch.Generator, immiscible: bool, cached: bool,
+                   device: torch.device) -> torch.Tensor:
+    b = {k: v.to(device) for k, v in batch.items()}
+    x0 = normalizer.action.normalise(b["actions"])
+    state = normalizer.state.normalise(b["state"])
+    head = _tokens(model, frozen, "head", b["head"], cached)
+    wrist = _tokens(model, frozen, "wrist", b["wrist"], cached)
+    observation = model.observation(head, wrist, b["mask"], state)
+    noise = torch.randn(x0.shape, generator=generator).to(device)
+    if immiscible:
+        noise = immiscible_noise(x0, noise)
+    t = torch.randint(0, scheduler.config.num_train_timesteps, (x0.shape[0],), generator=generator).to(device)
+    noisy = scheduler.add_noise(x0, noise, t)
+    return F.mse_loss(model.dit(noisy, t, observation).float(), noise.float())
+
+
+# ---------------------------------------------------------------------------------------------------- EMA
+class EMA:
+    """Exponential moving average of the trainable weights, warm-up min(decay, (1 + n) / (10 + n))."""
+
+    def __init__(self, model: torch.nn.Module, decay: float) -> None:
+        self.decay = decay
+        self.shadow = {k: v.detach().clone().float() for k, v in model.state_dict().items()}
+        self.updates = 0
+
+    @torch.no_grad()
+    def update(self, model: torch.nn.Module) -> None:
+        self.updates += 1
+        d = min(self.decay, (1 + self.updates) / (10 + self.updates))
+        for k, v in model.state_dict().items():
+            if v.dtype.is_floating_point:
+                self.shadow[k].mul_(d).add_(v.detach().float(), alpha=1 - d)
+            else:
+                self.shadow[k].copy_(v)
+
+
+# ------------------------------------------------------------------------------------------------ training
+def _config(opts: TrainOptions) -> ControllerConfig:
+    overrides = json.loads(opts.overrides) if opts.overrides else {}
+    if not isinstance(overrides, dict):
+        raise InvalidArgument(f"overrides must be a JSON object, got {opts.overrides!r}")
+    return preset(opts.preset, **overrides)
+
+
+def train(opts: TrainOptions) -> dict[str, Any]:
+    """Train (or resume) into `opts.out`; returns a summary of the run."""
+    proc = _setup_process(opts.device)
+    if opts.threads:
+        torch.set_num_threads(opts.threads)
+    out = Path(opts.out)
+    config = _config(opts)
+    dataset = open_dataset(opts.data)
+    train_eps, val_eps = split_episodes(len(dataset), opts.val_fraction, opts.seed)
+    low = LowDim.load(dataset, train_eps)
+    torch.manual_seed(opts.seed)
+    model = build_model(config).to(proc.device)
+    normalizer = low.fit_normalizer()
+    precision = opts.precision if opts.precision != "auto" else ("bf16" if proc.device.type == "cuda" else "fp32")
+    if precision not in ("bf16", "fp32"):
+        raise InvalidArgument(f"precision {opts.precision!r}: use bf16, fp32 or auto")
+
+    frozen: dict[str, Encoder] = {}
+    for cam, spec in (("head", model.head_spec), ("wrist", model.wrist_spec)):
+        if not spec.trainable:
+            same = next((e for e in frozen.values() if e.spec == spec), None)
+            frozen[cam] = same or build_encoder(spec.encoder_id, input_size=spec.input_size, device=proc.device)
+    cached = len(frozen) == 2
+    cache = None
+    if cached:
+        cache = FeatureCache(opts.cache_dir or out / "feature_cache", dataset,
+                             {c: e.to("cpu") for c, e in frozen.items()}, variants=opts.aug_variants, seed=opts.seed)
+        if proc.main:
+            cache.build(train_eps + val_eps, progress=opts.progress)
+        if proc.world > 1:
+            dist.barrier()
+    source = BatchSource(model, dataset, train_eps, low, cache, frozen)
+    val_source = (BatchSource(model, dataset, val_eps, LowDim.load(dataset, val_eps), cache, frozen)
+                  if val_eps else None)
+
+    params = [p for p in model.parameters() if p.requires_grad]
+    optimizer = torch.optim.AdamW(params, lr=opts.lr, weight_decay=opts.weight_decay, betas=(opts.beta1, opts.beta2))
+    lr_schedule = get_cosine_schedule_with_warmup(optimizer, opts.warmup_steps, opts.steps)
+    ema = EMA(model, opts.ema_decay) if opts.ema_decay > 0 else None
+    scheduler = make_scheduler(config)
+    start = 0
+    resumed = ckpt.read_train_state(out / LAST) if (out / LAST).is_dir() else None
+    meta_common = {"fingerprint": fingerprint(dataset), "path": str(Path(opts.data).resolve()),
+                   "episodes": len(dataset), "train_episodes": len(train_eps), "val_episodes": val_eps}
+    if resumed is not None:
+        start = _restore(out / LAST, resumed, model, optimizer, lr_schedule, ema, config, meta_common, opts)
+        if proc.main:
+            log.info(f"resuming {out / LAST} at step {start}")
+    loss_module: torch.nn.Module = LossModule(model, frozen, normalizer, scheduler, opts.immiscible, cached,
+                                              proc.device)
+    if proc.world > 1:
+        loss_module = torch.nn.parallel.DistributedDataParallel(loss_module)
+
+    def save(name: str, step: int, loss: float, with_state: bool) -> None:
+        weights = ema.shadow if (ema is not None and name == FINAL) else model.state_dict()
+        meta = ckpt.CheckpointMeta(
+            config=config, normalizer=normalizer, camera_sizes=dataset.camera_sizes,
+            joint_names=list(dataset.joint_names), model_id=f"{config.preset}-{meta_common['fingerprint'][:8]}-s{step}",
+            dataset=meta_common, training={"step": step, "loss": loss, "weights": "ema" if ema and name == FINAL
+                                           else "raw", "options": asdict(opts), "world": proc.world,
+                                           "precision": precision})
+        tensors, train_meta = None, None
+        if with_state:
+            tensors, opt_meta = ckpt.flatten_optimizer(optimizer.state_dict())
+            tensors = {f"optimizer.{k}": v for k, v in tensors.items()}
+            if ema is not None:
+                tensors.update({f"ema.{k}": v for k, v in ema.shadow.items()})
+            train_meta = {"step": step, "optimizer": opt_meta, "lr_last_epoch": lr_schedule.last_epoch,
+                          "ema_updates": ema.updates if ema else 0, "config": config.to_json(),
+                          "fingerprint": meta_common["fingerprint"], "normalizer": normalizer.to_json()}
+        ckpt.save(out / name, weights, meta, tensors, train_meta)
+
+    out.mkdir(parents=True, exist_ok=True)
+    log_file = open(out / LOG_FILE, "a") if proc.main else None
+    bar = tqdm(total=opts.steps, initial=start, desc=f"train {config.preset}", unit="step",
+               disable=not (opts.progress and proc.main), dynamic_ncols=True)
+    autocast = torch.autocast(proc.device.type, dtype=torch.bfloat16, enabled=precision == "bf16")
+    model.train()
+    t_window, n_window, loss = time.perf_counter(), 0, float("nan")
+    end = min(opts.steps, start + opts.stop_after) if opts.stop_after else opts.steps
+    for step in range(start, end):
+        rng = np.random.default_rng([opts.seed, step, proc.rank])
+        generator = torch.Generator().manual_seed(int(rng.integers(1 << 62)))
+        torch.manual_seed(int(rng.integers(1 << 62)))  # dropout: the global RNG, reseeded so resume is exact
+        batch = source.draw(rng, opts.batch_size, augment=True)
+        with autocast:
+            loss_t = loss_module(batch, generator)
+        optimizer.zero_grad(set_to_none=True)
+        loss_t.backward()
+        grad_norm = torch.nn.utils.clip_grad_norm_(params, opts.grad_clip)
+        optimizer.step()
+        lr_schedule.step()
+        if ema is not None:
+            ema.update(model)
+        loss = float(loss_t.detach())
+        if not math.isfinite(loss):
+            raise FailedPrecondition(f"loss became {loss} at step {step}; lower the learning rate or check the data")
+        n_window += opts.batch_size * proc.world
+        done = step + 1
+        record: dict[str, Any] = {}
+        if done % 10 == 0 or done == opts.steps:
+            rate = n_window / (time.perf_counter() - t_window)
+            t_window, n_window = time.perf_counter(), 0
+            record = {"step": done, "loss": loss, "lr": lr_schedule.get_last_lr()[0], "grad_norm": float(grad_norm),
+                      "samples_per_s": rate, "epoch": done * opts.batch_size * proc.world / len(source)}
+            bar.set_postfix(loss=f"{loss:.4f}", sps=f"{rate:.1f}")
+        if val_source is not None and (done % opts.val_every == 0 or done == opts.steps):
+            record.update(step=done, val_loss=_all_mean(validation_loss(model, frozen, val_source, normalizer,
+                                                                        scheduler, opts, cached, proc), proc))
+            model.train()
+        if record and log_file is not None:
+            log_file.write(json.dumps(record) + "\n")
+            log_file.flush()
+        if proc.main and (done % opts.checkpoint_every == 0 or done == end):
+            save(LAST, done, loss, with_state=True)
+        bar.update(1)
+    bar.close()
+    if proc.main:
+        if end == opts.steps:
+            save(FINAL, opts.steps, loss, with_state=False)
+        log_file.close()
+    if proc.world > 1:
+        dist.barrier()
+    return {"out": str(out), "steps": end, "start": start, "loss": loss, "world": proc.world,
+            "train_samples": len(source), "val_episodes": len(val_eps)}
+
+
+class LossModule(torch.nn.Module):
+    """The training loss as a module's forward, so that DDP (which hooks forward) can wrap it."""
+
+    def __init__(self, model: ControllerModel, frozen: dict[str, Encoder], normalizer, scheduler, immiscible: bool,
+                 cached: bool, device: torch.device) -> None:
+        super().__init__()
+        self.model = model
+        self.frozen, self.normalizer, self.scheduler = frozen, normalizer, scheduler
+        self.immiscible, self.cached, self.device = immiscible, cached, device
+
+    def forward(self, batch: dict[str, torch.Tensor], generator: torch.Generator) -> torch.Tensor:
+        return diffusion_loss(self.model, self.frozen, batch, self.normalizer, self.scheduler, generator,
+                              self.immiscible, self.cached, self.device)
+
+
+@torch.no_grad()
+def validation_loss(model: ControllerModel, frozen, source: BatchSource, normalizer, scheduler,
+                    opts: TrainOptions, cached: bool, proc: Process) -> float:
+    """Mean loss on held-out episodes with fixed samples, noise and timesteps, so values are comparable."""
+    model.eval()
+    rng = np.random.default_rng([opts.seed, 7, proc.rank])
+    generator = torch.Generator().manual_seed(opts.seed + 7)
+    total, count = 0.0, 0
+    while count < opts.val_samples:
+        n = min(opts.batch_size, opts.val_samples - count)
+        batch = source.draw(rng, n, augment=False)
+        total += float(diffusion_loss(model, frozen, batch, normalizer, scheduler, generator, opts.immiscible,
+                                      cached, proc.device)) * n
+        count += n
+    return total / count
+
+
+def _restore(path: Path, resumed, model, optimizer, lr_schedule, ema, config, meta_common, opts) -> int:
+    tensors, meta = resumed
+    if meta["config"] != config.to_json():
+        diff = ckpt.config_differences(ControllerConfig.from_json(meta["config"]), config)
+        raise FailedPrecondition(f"{path}: cannot resume, the config differs: {'; '.join(diff)}")
+    if meta["fingerprint"] != meta_common["fingerprint"]:
+        raise FailedPrecondition(f"{path}: cannot resume on another dataset (fingerprint {meta['fingerprint']} vs "
+                                 f"{meta_common['fingerprint']} of {opts.data})")
+    ckpt.load_state(model, ckpt.read_weights(path), str(path))
+    opt_tensors = {k[len("optimizer."):]: v for k, v in tensors.items() if k.startswith("optimizer.")}
+    optimizer.load_state_dict(ckpt.unflatten_optimizer(opt_tensors, meta["optimizer"]))
+    lr_schedule.last_epoch = int(meta["lr_last_epoch"])
+    lr_schedule._last_lr = [group["lr"] for group in optimizer.param_groups]
+    if ema is not None:
+        ema.shadow.update({k[len("ema."):]: v for k, v in tensors.items() if k.startswith("ema.")})
+        ema.updates = int(meta["ema_updates"])
+    return int(meta["step"])
+
+
+def export(run_checkpoint: str | Path, dest: str | Path, *, ema: bool = True) -> Path:
+    """A shippable checkpoint (weights + config only) from a training checkpoint; EMA weights when stored."""
+    run_checkpoint = Path(run_checkpoint)
+    meta = ckpt.read_meta(run_checkpoint)
+    weights = ckpt.read_weights(run_checkpoint)
+    state = ckpt.read_train_state(run_checkpoint)
+    if ema and state is not None and any(k.startswith("ema.") for k in state[0]):
+        weights = {k[len("ema."):]: v for k, v in state[0].items() if k.startswith("ema.")}
+        meta.training = {**meta.training, "weights": "ema"}
+    model = build_model(meta.config, meta.encoder_input_size)
+    ckpt.load_state(model, weights, str(run_checkpoint))  # refuse to ship weights that do not load
+    return ckpt.save(dest, weights, meta)

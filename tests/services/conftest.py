@@ -1,0 +1,39 @@
+"""Shared fixtures of the controller and features tests: a tiny synthetic demonstration dataset."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim_robot.dataset import DatasetWriter, EpisodeData
+
+TINY_SIZE = (32, 24)  # (width, height) of the tiny dataset's frames
+
+
+def write_tiny_dataset(path, episodes: int = 4, steps: int = 12, seed: int = 0) -> None:
+    """Episodes whose actions follow the state smoothly and whose mask marks a moving square."""
+    rng = np.random.default_rng(seed)
+    w, h = TINY_SIZE
+    with DatasetWriter(path, camera_sizes={"head": TINY_SIZE, "wrist": TINY_SIZE}, collection={"test": seed}) as wr:
+        for e in range(episodes):
+            start = rng.uniform(-1, 1, 13)
+            goal = rng.uniform(-1, 1, 13)
+            alpha = np.linspace(0, 1, steps)[:, None]
+            state = (1 - alpha) * start + alpha * goal
+            action = np.vstack([state[1:], state[-1:]])
+            head = rng.integers(0, 255, (steps, h, w, 3), dtype=np.uint8)
+            wrist = rng.integers(0, 255, (steps, h, w, 3), dtype=np.uint8)
+            mask = np.zeros((steps, h, w), bool)
+            for t in range(steps):
+                x = 4 + (t + e) % 16
+                mask[t, 8:16, x:x + 8] = True
+                head[t, 8:16, x:x + 8] = (200, 40, 40)
+            wr.append(EpisodeData(head=head, wrist=wrist, state=state, action=action, mask=mask, scene={},
+                                  scene_id=f"tiny-{e}", split="test", target="cube"))
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory):
+    path = tmp_path_factory.mktemp("tiny_dataset") / "data"
+    write_tiny_dataset(path)
+    return path

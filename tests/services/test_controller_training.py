@@ -1,0 +1,153 @@
+"""Training the controller: loss goes down, resume continues exactly, features are cached, data imports."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import zarr
+from safetensors.torch import load_file
+
+from services.controller.data import action_windows, split_episodes
+from services.controller.feature_cache import FeatureCache
+from services.controller.importers import import_paper_zarr
+from services.controller.policy import DiffusionPolicy
+from services.controller.training import FINAL, LAST, LOG_FILE, TrainOptions, export, train
+from services.features.encoders import PATCH_DESCRIPTORS, build_encoder, to_pixels
+from sim_robot.dataset import Dataset
+
+REPO = Path(__file__).resolve().parents[2]
+TINY = json.dumps({"hidden": 32, "layers": 1, "heads": 2, "horizon": 8, "execute_steps": 4, "mask_vit_layers": 1,
+                   "mask_vit_heads": 4, "inference_steps": 4})
+
+
+def options(data, out, **changes) -> TrainOptions:
+    base = dict(preset="cpu", data=str(data), out=str(out), steps=20, batch_size=8, warmup_steps=2, lr=1e-3,
+                val_every=10, val_samples=16, checkpoint_every=10, val_fraction=0.25, aug_variants=2, threads=1,
+                progress=False, overrides=TINY)
+    return TrainOptions(**{**base, **changes})
+
+
+def log_records(out) -> list[dict]:
+    return [json.loads(line) for line in (Path(out) / LOG_FILE).read_text().splitlines()]
+
+
+def test_action_windows_pad_with_the_last_action():
+    actions = np.arange(5, dtype=np.float32)[:, None].repeat(13, 1)
+    w = action_windows(actions, 3)
+    assert w.shape == (5, 3, 13)
+    assert w[3, :, 0].tolist() == [3, 4, 4] and w[4, :, 0].tolist() == [4, 4, 4]
+
+
+def test_episodes_split_into_disjoint_train_and_validation_sets():
+    train_eps, val_eps = split_episodes(20, 0.1, seed=1)
+    assert len(val_eps) == 2 and not set(train_eps) & set(val_eps) and len(train_eps) + len(val_eps) == 20
+    assert split_episodes(1, 0.5, 0) == ([0], [])
+
+
+def test_a_short_training_run_reduces_the_validation_loss_and_ships_a_loadable_policy(tiny_dataset, tmp_path):
+    summary = train(options(tiny_dataset, tmp_path / "run", steps=80, val_every=20, checkpoint_every=40))
+    assert summary["steps"] == 80
+    val = [r["val_loss"] for r in log_records(tmp_path / "run") if "val_loss" in r]
+    assert len(val) == 4 and val[-1] < 0.9 * val[0], val
+    assert all(r["samples_per_s"] > 0 for r in log_records(tmp_path / "run") if "samples_per_s" in r)
+    policy = DiffusionPolicy.from_checkpoint(tmp_path / "run" / FINAL)
+    info = policy.info()
+    assert info.image_sizes == {"head": (32, 24), "wrist": (32, 24)} and info.horizon == 8
+    meta = json.loads((tmp_path / "run" / FINAL / "config.json").read_text())
+    assert meta["dataset"]["fingerprint"] and meta["training"]["step"] == 80
+    # The normaliser was fitted on the data: state ranges are the data's, not the identity.
+    states = np.concatenate([np.asarray(ep.state[...]) for ep in Dataset(tiny_dataset)])
+    assert np.all(policy.normalizer.state.low >= states.min(0) - 1e-6)
+    assert not np.allclose(policy.normalizer.state.low, -1)
+
+
+def test_resume_continues_from_the_saved_step_exactly(tiny_dataset, tmp_path):
+    straight = train(options(tiny_dataset, tmp_path / "a", ema_decay=0.9))
+    first = train(options(tiny_dataset, tmp_path / "b", ema_decay=0.9, stop_after=10))
+    assert first["steps"] == 10 and (tmp_path / "b" / LAST).is_dir() and not (tmp_path / "b" / FINAL).exists()
+    shipped = export(tmp_path / "b" / LAST, tmp_path / "shipped")
+    assert json.loads((shipped / "config.json").read_text())["training"]["weights"] == "ema"
+    assert DiffusionPolicy.from_checkpoint(shipped).info().horizon == 8
+    resumed = train(options(tiny_dataset, tmp_path / "b", ema_decay=0.9))
+    assert resumed["start"] == 10 and resumed["steps"] == 20 and straight["start"] == 0
+    a = load_file(str(tmp_path / "a" / FINAL / "model.safetensors"))
+    b = load_file(str(tmp_path / "b" / FINAL / "model.safetensors"))
+    assert a.keys() == b.keys()
+    assert all(torch.allclose(a[k], b[k], atol=1e-6) for k in a)
+
+
+def test_resume_refuses_another_config(tiny_dataset, tmp_path):
+    train(options(tiny_dataset, tmp_path / "run", stop_after=10))
+    with pytest.raises(Exception, match="config differs: hidden: 32 vs 64"):
+        train(options(tiny_dataset, tmp_path / "run", overrides=TINY.replace('"hidden": 32', '"hidden": 64')))
+
+
+def test_frozen_features_are_computed_once_and_match_the_encoder(tiny_dataset, tmp_path):
+    dataset = Dataset(tiny_dataset)
+    encoder = build_encoder(PATCH_DESCRIPTORS)
+    cache = FeatureCache(tmp_path, dataset, {"head": encoder, "wrist": encoder}, variants=2)
+    cache.build([0, 1], progress=False)
+    path = cache.token_path(1, "head", 0)
+    stamp = path.stat().st_mtime_ns
+    cache.build([0, 1, 2], progress=False)  # only episode 2 is new
+    assert path.stat().st_mtime_ns == stamp and cache.token_path(2, "wrist", 1).is_file()
+    cached = cache.open([1]).gather("head", np.array([0]), np.array([5]), np.array([0]))
+    frame = np.asarray(dataset.episode(1).head[5])[None]
+    with torch.inference_mode():
+        want = encoder(to_pixels(frame, encoder.spec.input_size))
+    assert torch.allclose(cached.float(), want, atol=1e-2)
+    jittered = cache.open([1]).gather("head", np.array([0]), np.array([5]), np.array([1]))
+    assert not torch.allclose(jittered.float(), cached.float(), atol=1e-2)
+
+
+def test_paper_zarr_layout_imports_into_a_dataset(tmp_path):
+    rng = np.random.default_rng(0)
+    ends = np.array([5, 12])
+    n = int(ends[-1])
+    root = zarr.open_group(str(tmp_path / "paper.zarr"), mode="w")
+    rgbm = rng.integers(0, 255, (n, 24, 32, 4), dtype=np.uint8)
+    rgbm[..., 3] = 0
+    rgbm[:, 5:10, 5:10, 3] = 255
+    for name, arr in {"data/action": rng.normal(size=(n, 13)).astype(np.float32),
+                      "data/right_state": rng.normal(size=(n, 13)).astype(np.float32), "data/rgbm": rgbm,
+                      "data/right_cam_img": rng.integers(0, 255, (n, 20, 30, 3), dtype=np.uint8),
+                      "meta/episode_ends": ends}.items():
+        root.create_array(name, shape=arr.shape, dtype=arr.dtype)[...] = arr
+    report = import_paper_zarr(tmp_path / "paper.zarr", tmp_path / "out", bgr=True)
+    assert report["episodes"] == 2
+    ds = Dataset(tmp_path / "out")
+    assert [e.steps for e in ds.episodes] == [5, 7]
+    assert ds.camera_sizes == {"head": (32, 24), "wrist": (30, 20)}
+    step = ds.step(1, 2)  # global step 7
+    assert np.array_equal(step["head"], rgbm[7, ..., 2::-1])  # BGR → RGB
+    assert step["mask"].sum() == 25
+    assert np.allclose(step["action"], root["data/action"][7])
+    again = import_paper_zarr(tmp_path / "paper.zarr", tmp_path / "out", bgr=True)
+    assert again["new_episodes"] == 0
+
+
+def test_paper_zarr_without_its_arrays_is_refused(tmp_path):
+    zarr.open_group(str(tmp_path / "bad.zarr"), mode="w").create_array("data/action", shape=(3, 13), dtype="f4")
+    with pytest.raises(Exception, match="no array 'data/right_state'"):
+        import_paper_zarr(tmp_path / "bad.zarr", tmp_path / "out")
+
+
+@pytest.mark.slow
+def test_torchrun_trains_with_two_gloo_processes(tiny_dataset, tmp_path):
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+           "-m", "services.cli.train_command", "train", "--preset", "cpu", "--data", str(tiny_dataset),
+           "--out", str(tmp_path / "ddp"), "--steps", "4", "--batch-size", "4", "--warmup-steps", "1",
+           "--checkpoint-every", "2", "--val-every", "2", "--val-samples", "8", "--threads", "1",
+           "--no-progress", "--overrides", TINY]
+    done = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    meta = json.loads((tmp_path / "ddp" / FINAL / "config.json").read_text())
+    assert meta["training"]["world"] == 2 and meta["training"]["step"] == 4
