@@ -15,6 +15,7 @@ from dexgrasp_client.errors import FailedPrecondition
 
 from .answers import BoxAnswer, Judgement
 from .backend import Answer
+from .categories import MODEL_PATH, CategoryModel
 from .embedding import Embedder
 from .language import Matcher, Request, grasp_order, np_iou, parse_request
 from .scene_vision import COLOUR_NAMES, SHAPE_WORD, SeenObject, SceneVision, NAMED_LAB
@@ -31,9 +32,10 @@ class EmbeddedBackend:
 
     def __init__(self, workspace: tuple[float, float, float, float], *, background: np.ndarray | None = None,
                  embedder: Embedder | None = None) -> None:
-        self.vision = SceneVision(workspace, background)
+        categories = CategoryModel.load() if MODEL_PATH.is_file() else None
+        self.vision = SceneVision(workspace, background, categories)
         self.embedder = embedder or Embedder()
-        self.matcher = Matcher(self.embedder)
+        self.matcher = Matcher(self.embedder, dict(categories.words) if categories else {})
         self.model = f"scene-vision+{self.embedder.name}"
 
     # ---------------------------------------------------------------------------------------------- helpers

@@ -32,13 +32,15 @@ FILLER = {"grasp", "grab", "pick", "up", "take", "the", "a", "an", "all", "of", 
           "object,", "clear"} | set(PLACE_WORDS)  # fmt: skip
 COLOUR_MARGIN = 18.0  # Lab distance: an object counts as colour c when c is within this of its nearest colour
 SHAPE_MARGIN = 0.08  # embedding similarity: shapes this close to the best one fit the noun too
+CATEGORY_MARGIN = 0.08  # embedding similarity: categories this close to the best one fit the noun too
+NOUN_SHARE = 0.4  # an object fits an "all <noun>" request when it is that kind with at least this probability
 SIZE_WORDS = ("small", "medium", "large")
 PLACE_TARGET_X = {"right": 1.0, "center": 0.5, "left": 0.0}
 PLACE_TARGET_Y = {"front": 1.0, "back": 0.0}
 # Weights of the single-object score: colour distance counts per 25 Lab units; a place word's full miss
 # (right for left) costs PLACE_WEIGHT; shape classes are the least reliable cue.
 PLACE_WEIGHT = 3.0
-SHAPE_WEIGHT = 2.0
+SHAPE_WEIGHT = 8.0
 
 
 @dataclass(frozen=True)
@@ -75,7 +77,10 @@ def parse_request(text: str) -> Request:
 @dataclass
 class Matcher:
     embedder: Embedder
+    # category → words describing its seen members (categories.CategoryModel.words); empty: shape classes only
+    category_words: dict[str, str] = field(default_factory=dict)
     _shape_cache: dict[str, dict[str, float]] = field(default_factory=dict)
+    _category_cache: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def shape_fit(self, noun: str) -> dict[str, float]:
         """Similarity of the noun phrase to what each shape class usually is."""
@@ -83,16 +88,42 @@ class Matcher:
             self._shape_cache[noun] = {s: self.embedder.similarity(noun, SHAPE_THINGS[s]) for s in SHAPE_NAMES}
         return self._shape_cache[noun]
 
+    def category_fit(self, noun: str) -> dict[str, float]:
+        """Similarity of the noun phrase to each category: its closest describing word (a category is as much
+        "food" as its most food-like member)."""
+        if noun not in self._category_cache:
+            # Each word of the phrase on its own too: "edible food drinks" asks for what is food *or* drink.
+            parts = [noun, *noun.split()] if " " in noun else [noun]
+            self._category_cache[noun] = {
+                c: max(self.embedder.similarity(p, w.strip()) for w in words.split(",") for p in parts)
+                for c, words in self.category_words.items()}
+        return self._category_cache[noun]
+
+    def noun_fit(self, noun: str, obj: SeenObject) -> float:
+        """≤ 0: how far the object's likely kinds are from the best fit of the noun (0: it is that kind)."""
+        if obj.category_probs and self.category_words:
+            fit = self.category_fit(noun)
+            top = max(fit.values())
+            return sum(p * (fit[c] - top) for c, p in obj.category_probs.items() if c in fit)
+        fit = self.shape_fit(noun)
+        return fit[obj.shape] - max(fit.values())
+
+    def noun_share(self, noun: str, obj: SeenObject) -> float:
+        """The probability that the object is of a kind the noun names (kinds within CATEGORY_MARGIN of the best)."""
+        if obj.category_probs and self.category_words:
+            fit = self.category_fit(noun)
+            top = max(fit.values())
+            return sum(p for c, p in obj.category_probs.items() if fit.get(c, -1.0) >= top - CATEGORY_MARGIN)
+        return 1.0 if self.noun_fit(noun, obj) >= -SHAPE_MARGIN else 0.0
+
     def fits(self, request: Request, obj: SeenObject) -> bool:
         """Whether the object is one of those an "all ..." request asks for."""
         if request.everything:
             return True
         if request.colours and not any(has_colour(obj, c) for c in request.colours):
             return False
-        if request.noun:
-            fit = self.shape_fit(request.noun)
-            if fit[obj.shape] < max(fit.values()) - SHAPE_MARGIN:
-                return False
+        if request.noun and self.noun_share(request.noun, obj) < NOUN_SHARE:
+            return False
         return True
 
     def score(self, request: Request, obj: SeenObject) -> float:
@@ -101,8 +132,7 @@ class Matcher:
         if request.colours:
             score -= min(obj.colour_distances[COLOUR_NAMES.index(c)] for c in request.colours) / 25.0
         if request.noun:
-            fit = self.shape_fit(request.noun)
-            score += SHAPE_WEIGHT * (fit[obj.shape] - max(fit.values()))
+            score += SHAPE_WEIGHT * self.noun_fit(request.noun, obj)
         for place in request.places:  # distance from where the word points, in the objects' spread
             if place in PLACE_TARGET_X:
                 score -= PLACE_WEIGHT * abs(obj.fx - PLACE_TARGET_X[place])

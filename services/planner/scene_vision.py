@@ -3,8 +3,9 @@
 Objects are what differs from the table: either a picture of the empty table under the same camera (taken
 once at set-up, as bin-picking cells do) or, without one, the table estimated from the image itself by a
 median filter much wider than any object (good on plain tables, not on busy cloths). Foreground regions
-inside the workspace become objects; each is described by its colour name (nearest named colour after a
-white balance from the table's brightest part), a shape class from its silhouette, a size class and its
+inside the workspace become objects; each is described by its colour name (`colour_naming`, after a white
+balance from the table's brightest part), a shape class from its silhouette, its likely category
+(`categories`, when the fitted model is shipped), a size class and its
 place on the table (right/centre/left, as the paper's prompt orders grasps; front/back).
 """
 
@@ -15,6 +16,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from .categories import CategoryModel, region_features
+from .colour_naming import COLOUR_NAMES, colour_scores
 from .workspace import region_mask
 
 SCALE = 2  # detection runs on a half-size image: ~4× faster, objects are still ≥10 px across
@@ -31,7 +34,10 @@ NAMED_COLOURS: dict[str, tuple[int, int, int]] = {
     "orange": (251, 157, 25), "purple": (147, 54, 212), "pink": (141, 71, 108), "white": (149, 156, 160),
     "black": (30, 38, 24), "brown": (72, 42, 21), "grey": (82, 79, 79),
 }  # fmt: skip
-COLOUR_NAMES: tuple[str, ...] = tuple(NAMED_COLOURS)
+# Naming is colour_naming's; colour_distances keep the scale the language side weighs (Lab-like units).
+COLOUR_DISTANCE_SCALE = 30.0
+LAB_DISTANCE_WEIGHT = 0.5
+TABLE_WHITE_LIGHTNESS = 240.0  # CIELAB L (8-bit) of the white-balanced table's white (RGB 235)
 
 # Shape classes a silhouette can tell apart, each with the everyday things that usually look like it; the
 # language side compares a prompt's noun with these words by sentence embedding.
@@ -80,6 +86,8 @@ class SeenObject:
     depth: str = ""  # "front", "middle", "back"
     crowded: bool = False  # another object close around it (the paper's "blocked or surrounded")
     neighbours: list[int] = field(default_factory=list)
+    features: np.ndarray = field(default_factory=lambda: np.zeros(0))  # categories.FEATURE_NAMES
+    category_probs: dict[str, float] = field(default_factory=dict)  # empty without a category model
 
     @property
     def area(self) -> int:
@@ -141,9 +149,11 @@ def _shape_class(mask: np.ndarray) -> str:
 
 
 class SceneVision:
-    def __init__(self, workspace: tuple[float, float, float, float], background: np.ndarray | None = None) -> None:
+    def __init__(self, workspace: tuple[float, float, float, float], background: np.ndarray | None = None,
+                 categories: CategoryModel | None = None) -> None:
         self.workspace = workspace
         self.table = TableModel(background)
+        self.categories = categories
 
     def foreground(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(object-pixel mask, table estimate, workspace mask), all at half size."""
@@ -181,16 +191,24 @@ class SceneVision:
         for part in parts:
             inner = cv2.erode(part.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
             pixels = np.clip(small[inner if inner.sum() >= 8 else part].astype(np.float32) * gains, 0, 255)
-            # The lit faces show the colour; sides in shade read darker (brown as black, white as grey).
             light = pixels.max(axis=1)
             rgb = np.median(pixels[light >= np.percentile(light, 60)], axis=0)
-            dists = colour_distances(rgb)
+            # The name's vote decides; the lit colour's Lab distance to each reference keeps near misses near
+            # (a can named brown is still closer to "yellow" than to "green").
+            dists = (COLOUR_DISTANCE_SCALE * (1.0 - colour_scores(pixels, TABLE_WHITE_LIGHTNESS))
+                     + LAB_DISTANCE_WEIGHT * colour_distances(rgb))
             full = cv2.resize(part.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
             ys, xs = np.nonzero(full)
             box = np.array([xs.min(), ys.min(), xs.max() + 1, ys.max() + 1], dtype=np.float64)
+            features = region_features(part, (small.shape[1], small.shape[0]))
+            probs = {}
+            if self.categories is not None:
+                p = self.categories.probabilities(features)[0]
+                probs = {c: float(v) for c, v in zip(self.categories.categories, p)}
             found.append(SeenObject(box=box, mask=full, rgb=rgb, colour=COLOUR_NAMES[int(np.argmin(dists))],
                                     colour_distances=dists, shape=_shape_class(part), size="",
-                                    centre=(float(xs.mean()), float(ys.mean()))))
+                                    centre=(float(xs.mean()), float(ys.mean())), features=features,
+                                    category_probs=probs))
         _describe_layout(found, w, h)
         return sorted(found, key=lambda o: -o.centre[0])
 

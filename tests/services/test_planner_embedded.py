@@ -69,3 +69,34 @@ def test_verification_tells_a_held_object_from_a_dropped_one(make_planner):
     items = evaluation.eval_verification(scene, make_planner, seed=0)
     assert [i["truth"] for i in items] == [True, False]  # the expert holds it, then drops it
     assert all(i["correct"] for i in items), items
+
+
+@pytest.mark.parametrize("rgb, name", [
+    ((200, 30, 25), "red"), ((30, 140, 50), "green"), ((40, 70, 200), "blue"), ((240, 210, 40), "yellow"),
+    ((245, 140, 20), "orange"), ((120, 40, 170), "purple"), ((245, 160, 200), "pink"), ((240, 240, 240), "white"),
+    ((20, 20, 20), "black"), ((110, 70, 30), "brown"), ((150, 150, 150), "grey"),
+])  # fmt: skip
+def test_colour_names_from_pixels(rgb, name):
+    from services.planner.colour_naming import COLOUR_NAMES, colour_scores
+
+    pixels = np.tile(np.array(rgb, dtype=np.float32), (50, 1))
+    pixels[:15] *= 0.6  # a face in shade keeps the name
+    assert COLOUR_NAMES[int(np.argmax(colour_scores(pixels)))] == name
+
+
+def test_category_model_is_fitted_on_the_seen_objects_only():
+    from services.planner.categories import FEATURE_NAMES, CategoryModel, fit_softmax
+    from sim_robot import library
+
+    model = CategoryModel.load()
+    assert set(model.categories) == {o.category for o in library.seen_objects()}
+    assert "drink" in model.words["bottle"] and "snack" in model.words["snack_bag"]
+    assert model.accuracy["held_out_seen_scenes"] > 0.4  # 12 categories: chance is 0.08
+    p = model.probabilities(np.zeros(len(FEATURE_NAMES)))
+    assert p.shape == (1, len(model.categories)) and abs(p.sum() - 1) < 1e-9
+    rng = np.random.default_rng(0)
+    x = np.vstack([rng.normal(0, 1, (40, 2)), rng.normal(4, 1, (40, 2))])
+    y = np.repeat([0, 1], 40)
+    mean, scale, w = fit_softmax(x, y, 2)
+    fitted = CategoryModel(("a", "b"), {}, mean, scale, w, {})
+    assert (fitted.probabilities(x).argmax(1) == y).mean() > 0.95
