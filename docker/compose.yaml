@@ -71,3 +71,20 @@ services:
       interval: 5s
       timeout: 3s
       retries: 30
+
+  features:
+    <<: *dexgrasp
+    command: ["features"]
+    ports: ["50054:50054", "8054:8054"]
+    environment:
+      DEXGRASP_FEATURES_HOST: 0.0.0.0
+      DEXGRASP_FEATURES_GRPC_PORT: "50054"
+      DEXGRASP_FEATURES_HTTP_PORT: "8054"
+      DEXGRASP_FEATURES_AUTH_TOKEN: ${DEXGRASP_TOKEN:?set DEXGRASP_TOKEN}
+      # The paper's encoders from local weights: DEXGRASP_FEATURES_HEAD_ENCODER=dinov2:/models/dinov2-vitb14 and
+      # DEXGRASP_FEATURES_WRIST_ENCODER=dinov2:/models/dinov2-vitl14 with ./models mounted read-only.
+    healthcheck:
+      test: ["CMD", "python", "-m", "services.cli.main", "status", "--only", "features", "--address", "127.0.0.1:50054"]
+      interval: 5s
+      timeout: 3s
+      retries: 30

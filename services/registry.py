@@ -33,6 +33,7 @@ SERVICES: dict[str, ServiceEntry] = {
         ServiceEntry("robot", "services.robot.service"),
         ServiceEntry("planner", "services.planner.service"),
         ServiceEntry("perception", "services.perception.service"),
+        ServiceEntry("features", "services.features.service"),
     )
 }
 

@@ -11,8 +11,8 @@ from .encoders import PATCH_DESCRIPTORS
 
 class FeaturesSettings(ServiceSettings):
     service_name: ClassVar[str] = "features"
-    grpc_port: int = 50056
-    http_port: int = 0
+    grpc_port: int = 50054
+    http_port: int = 8054  # /healthz and /metrics
 
     # Encoder ids (services.features.encoders): the paper's are dinov2-vitb14 (head) and dinov2-vitl14 (wrist),
     # or dinov2:/path/to/a/save_pretrained/directory.
