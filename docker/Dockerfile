@@ -25,7 +25,7 @@ RUN apt-get update \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --create-home --uid 1000 dexgrasp
 COPY --from=build /opt/venv /opt/venv
-ENV PATH=/opt/venv/bin:$PATH MUJOCO_GL=egl PYTHONUNBUFFERED=1
+ENV PATH=/opt/venv/bin:$PATH MUJOCO_GL=egl PYTHONUNBUFFERED=1 OMP_WAIT_POLICY=PASSIVE
 USER dexgrasp
 WORKDIR /home/dexgrasp
 ENTRYPOINT ["dexgrasp", "serve"]

@@ -88,3 +88,19 @@ services:
       interval: 5s
       timeout: 3s
       retries: 30
+
+  controller:
+    <<: *dexgrasp
+    command: ["controller"]
+    ports: ["50055:50055", "8055:8055"]
+    environment:
+      DEXGRASP_CONTROLLER_HOST: 0.0.0.0
+      DEXGRASP_CONTROLLER_GRPC_PORT: "50055"
+      DEXGRASP_CONTROLLER_HTTP_PORT: "8055"
+      DEXGRASP_CONTROLLER_AUTH_TOKEN: ${DEXGRASP_TOKEN:?set DEXGRASP_TOKEN}
+      # Another checkpoint: DEXGRASP_CONTROLLER_CHECKPOINT=/models/controller with ./models mounted read-only.
+    healthcheck:
+      test: ["CMD", "python", "-m", "services.cli.main", "status", "--only", "controller", "--address", "127.0.0.1:50055"]
+      interval: 5s
+      timeout: 3s
+      retries: 30

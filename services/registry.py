@@ -34,6 +34,7 @@ SERVICES: dict[str, ServiceEntry] = {
         ServiceEntry("planner", "services.planner.service"),
         ServiceEntry("perception", "services.perception.service"),
         ServiceEntry("features", "services.features.service"),
+        ServiceEntry("controller", "services.controller.service"),
     )
 }
 
