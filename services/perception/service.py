@@ -23,8 +23,7 @@ def build(settings: Settings) -> ServiceParts:
     perception = build_core(settings)
     return ServiceParts(title="dexgrasp perception", grpc_names=SERVICE_NAMES,
                         add_servicers=lambda server: add_to_server(server, perception),
-                        http_routes=lambda app: add_routes(app, perception), close=perception.close,
-                        extra={"backends": perception.backends})
+                        http_routes=lambda app: add_routes(app, perception), close=perception.close)
 
 
 def client(target: str, *, token: str | None = None) -> PerceptionClient:
