@@ -61,7 +61,7 @@ class CheckpointMeta:
             raise InvalidArgument(f"{where}: format version {data.get('format_version')!r}, this reader knows "
                                   f"{FORMAT_VERSION}")
         config = ControllerConfig.from_json(data["config"])
-        normalizer = Normalizer.from_json(data["normalizer"], config.action_dim, config.state_dim)
+        normalizer = Normalizer.from_json(data["normalizer"], config.action_dim, config.state_dim, config.horizon)
         if normalizer.action_frame != config.action_frame:
             raise InvalidArgument(f"{where}: the normaliser's action frame {normalizer.action_frame!r} differs from "
                                   f"the config's {config.action_frame!r}")

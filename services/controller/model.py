@@ -22,6 +22,8 @@ from .presets import ControllerConfig
 
 TIMESTEP_FREQUENCIES = 256  # sinusoidal features of the diffusion step before its MLP
 MASK_VIT_MLP_RATIO = 4.0
+SUMMARY_MLP_RATIO = 4  # hidden width of the summary token's MLP / hidden
+SUMMARY_MAX_INPUTS = 1 << 16
 
 
 def sinusoidal(positions: torch.Tensor, dim: int, max_period: float = 10000.0) -> torch.Tensor:
@@ -197,8 +199,15 @@ class ObservationEncoder(nn.Module):
         self.head_mlp = MLP(2 * head.token_dim, c, c)
         self.wrist_mlp = MLP(wrist.token_dim, c, c)
         self.state_mlp = MLP(config.state_dim, c, c)
+        flat = head.num_tokens * 2 * head.token_dim + wrist.num_tokens * wrist.token_dim + config.state_dim
+        if config.summary_token and flat > SUMMARY_MAX_INPUTS:
+            raise ValueError(f"summary_token: the observation flattens to {flat} values (> {SUMMARY_MAX_INPUTS}); "
+                             "it is meant for small patch grids such as the CPU presets'")
+        # LayerNorm first: the flattened streams have unrelated scales (descriptors, mask ViT, state).
+        self.summary_mlp = (nn.Sequential(nn.LayerNorm(flat), MLP(flat, SUMMARY_MLP_RATIO * c, c))
+                            if config.summary_token else None)
         # Which stream a token comes from (learned) plus where on its patch grid it is (fixed).
-        self.modality = nn.Parameter(torch.zeros(3, c))
+        self.modality = nn.Parameter(torch.zeros(3 + config.summary_token, c))
         nn.init.normal_(self.modality, std=0.02)
         self.register_buffer("head_pos", grid_positions(head.grid, c), persistent=False)
         self.register_buffer("wrist_pos", grid_positions(wrist.grid, c), persistent=False)
@@ -206,11 +215,15 @@ class ObservationEncoder(nn.Module):
     def forward(self, head_tokens: torch.Tensor, wrist_tokens: torch.Tensor, mask: torch.Tensor,
                 state: torch.Tensor) -> torch.Tensor:
         dtype = self.modality.dtype
+        wrist_tokens, state = wrist_tokens.to(dtype), state.to(dtype)
         head = torch.cat([head_tokens.to(dtype), self.mask_vit(mask.to(dtype))], dim=-1)
-        head = self.head_mlp(head) + self.head_pos + self.modality[0]
-        wrist = self.wrist_mlp(wrist_tokens.to(dtype)) + self.wrist_pos + self.modality[1]
-        state = self.state_mlp(state.to(dtype))[:, None] + self.modality[2]
-        return torch.cat([head, wrist, state], dim=1)
+        tokens = [self.head_mlp(head) + self.head_pos + self.modality[0],
+                  self.wrist_mlp(wrist_tokens) + self.wrist_pos + self.modality[1],
+                  self.state_mlp(state)[:, None] + self.modality[2]]
+        if self.summary_mlp is not None:
+            flat = torch.cat([head.flatten(1), wrist_tokens.flatten(1), state], dim=1)
+            tokens.append(self.summary_mlp(flat)[:, None] + self.modality[3])
+        return torch.cat(tokens, dim=1)
 
 
 class ControllerModel(nn.Module):

@@ -8,6 +8,11 @@ Action frames: `absolute` chunks are joint targets as the paper's are; `state-re
 minus the state the chunk starts from. The relative frame makes "stay where you are" the zero chunk, so the
 network need not learn to copy the state into all H actions before it can learn where to move — on small
 datasets that copy is what it fails at first (the chunk then jumps at every re-plan).
+
+Relative chunks get one range per (chunk step, joint): a motion 30 steps ahead spans far more than the next
+step's, and with one range per joint the actions the robot executes next would fill a small part of [-1, 1]
+— the loss would hardly weigh their errors (measured: docs/controller.md). Absolute targets keep one range per
+joint, as the paper's.
 """
 
 from __future__ import annotations
@@ -26,14 +31,16 @@ ACTION_FRAMES = ("absolute", "state-relative")
 
 @dataclass(frozen=True)
 class Range:
-    low: np.ndarray  # [D] float64
+    low: np.ndarray  # [D] float64, or [H, D] for per-step ranges of chunks
     high: np.ndarray
 
     @classmethod
     def fit(cls, values: np.ndarray, what: str) -> "Range":
+        """Ranges over axis 0 of [N, D] (or [N, H, D]) values."""
         values = np.asarray(values, dtype=np.float64)
-        if values.ndim != 2 or values.shape[0] == 0:
-            raise InvalidArgument(f"{what}: need [N, D] values to fit a normaliser, got shape {values.shape}")
+        if values.ndim not in (2, 3) or values.shape[0] == 0:
+            raise InvalidArgument(f"{what}: need [N, D] or [N, H, D] values to fit a normaliser, got shape "
+                                  f"{values.shape}")
         if not np.isfinite(values).all():
             raise InvalidArgument(f"{what}: data contain NaN or Inf")
         low, high = values.min(0), values.max(0)
@@ -53,10 +60,13 @@ class Range:
         return {"low": self.low.tolist(), "high": self.high.tolist()}
 
     @classmethod
-    def from_json(cls, data: dict[str, Any], what: str, dim: int) -> "Range":
+    def from_json(cls, data: dict[str, Any], what: str, dim: int, horizon: int | None = None) -> "Range":
+        """`horizon`: also accept per-step ranges [horizon, dim]."""
         low, high = np.asarray(data["low"], dtype=np.float64), np.asarray(data["high"], dtype=np.float64)
-        if low.shape != (dim,) or high.shape != (dim,):
-            raise InvalidArgument(f"normaliser {what}: expected {dim} values, got low {low.shape}, high {high.shape}")
+        shapes = [(dim,)] + ([(horizon, dim)] if horizon else [])
+        if low.shape not in shapes or high.shape != low.shape:
+            raise InvalidArgument(f"normaliser {what}: expected shape {' or '.join(map(str, shapes))}, got low "
+                                  f"{low.shape}, high {high.shape}")
         if not (high > low).all():
             raise InvalidArgument(f"normaliser {what}: high must exceed low in every dimension")
         return cls(low, high)
@@ -95,7 +105,9 @@ class Normalizer:
             if c.ndim != 3 or s.ndim != 2 or c.shape[0] != s.shape[0] or c.shape[2] != s.shape[1]:
                 raise InvalidArgument(f"normaliser: need chunks [T, H, A] and states [T, A], got {c.shape} and "
                                       f"{s.shape}")
-            values = to_frame(c, s, action_frame).reshape(-1, c.shape[2])
+            values = to_frame(c, s, action_frame)
+            if action_frame != "state-relative":
+                values = values.reshape(-1, c.shape[2])
             if not np.isfinite(values).all():
                 raise InvalidArgument("action: data contain NaN or Inf")
             extremes += [values.min(0), values.max(0)]
@@ -120,9 +132,10 @@ class Normalizer:
                 "state": self.state.to_json()}
 
     @classmethod
-    def from_json(cls, data: dict[str, Any], action_dim: int, state_dim: int) -> "Normalizer":
+    def from_json(cls, data: dict[str, Any], action_dim: int, state_dim: int,
+                  horizon: int | None = None) -> "Normalizer":
         if data.get("kind") != "minmax[-1,1]":
             raise InvalidArgument(f"normaliser kind {data.get('kind')!r} is not supported (expected 'minmax[-1,1]')")
-        return cls(Range.from_json(data["action"], "action", action_dim),
+        return cls(Range.from_json(data["action"], "action", action_dim, horizon),
                    Range.from_json(data["state"], "state", state_dim),
                    check_action_frame(str(data.get("action_frame", "absolute"))))

@@ -42,6 +42,10 @@ class ControllerConfig:
     action_dim: int = ROBOT_DOF
     state_dim: int = ROBOT_DOF
     attn_dropout: float = 0.1
+    # One extra condition token: an MLP of all observation tokens flattened (position-exact, one hop from every
+    # action token). Not in the paper; the CPU presets use it because it made the small DiT learn several times
+    # faster from few demonstrations (docs/controller.md).
+    summary_token: bool = False
     # diffusers DDIMScheduler, the paper's table
     train_steps: int = 50
     inference_steps: int = 16
@@ -85,7 +89,8 @@ class ControllerConfig:
         return dataclasses.replace(self, **changes)
 
 
-_CPU_LEARNING = dict(horizon=32, action_frame="state-relative", prediction_type="v_prediction")
+_CPU_LEARNING = dict(horizon=32, action_frame="state-relative", prediction_type="v_prediction", attn_dropout=0.0,
+                     summary_token=True)
 
 PRESETS: dict[str, ControllerConfig] = {
     c.preset: c

@@ -49,11 +49,32 @@ def test_cpu_presets_differ_from_the_paper_only_where_measured():
     for name in ("cpu", "cpu-trainable"):
         c = PRESETS[name]
         assert (c.horizon, c.action_frame, c.prediction_type) == (32, "state-relative", "v_prediction")
+        assert (c.attn_dropout, c.summary_token) == (0.0, True)
         same = ("train_steps", "inference_steps", "beta_schedule", "beta_start", "beta_end", "clip_sample",
                 "set_alpha_to_one", "steps_offset", "execute_steps", "control_hz", "action_dim", "state_dim")
         assert {k: c.to_json()[k] for k in same} == {k: paper[k] for k in same}
     with pytest.raises(InvalidArgument, match="prediction_type 'sample'"):
         preset("cpu", prediction_type="sample")
+
+
+def test_summary_token_sees_every_patch_where_it_is():
+    torch.manual_seed(0)
+    model = build_model(tiny_config()).eval()
+    spec = model.head_spec
+    head, wrist = torch.randn(1, spec.num_tokens, spec.token_dim), torch.randn(1, spec.num_tokens, spec.token_dim)
+    mask, state = torch.zeros(1, 1, spec.input_size, spec.input_size), torch.zeros(1, 13)
+    tokens = model.observation(head, wrist, mask, state)
+    assert tokens.shape[1] == 2 * spec.num_tokens + 2  # head, wrist, state, summary
+    p = spec.patch_size
+    moved = []
+    for corner in ((0, 0), (spec.input_size - p, spec.input_size - p)):  # the same blob on two patches
+        m = mask.clone()
+        m[..., corner[0]:corner[0] + p, corner[1]:corner[1] + p] = 1.0
+        moved.append(model.observation(head, wrist, m, state)[0, -1])
+    assert not torch.allclose(moved[0], moved[1])
+    assert not torch.allclose(moved[0], tokens[0, -1])
+    with torch.device("meta"), pytest.raises(ValueError, match="summary_token"):
+        build_model(PRESETS["paper"].replace(summary_token=True))  # DINOv2's 1369 × 768 tokens: refused
 
 
 def test_unknown_preset_suggests_the_nearest():
@@ -141,8 +162,14 @@ def test_state_relative_normaliser_encodes_the_motion_from_the_state():
     hold_a, hold_b = (norm.encode_actions(v[:, None].repeat(1, 8, 1), v) for v in (s[:1], s[1:2]))
     assert torch.allclose(hold_a, hold_b)
     assert np.allclose(norm.decode_actions(x, s).numpy(), chunks)
-    again = Normalizer.from_json(json.loads(json.dumps(norm.to_json())), 13, 13)
-    assert again.action_frame == "state-relative"
+    # One range per chunk step: the next step's small motion fills [-1, 1] as the last step's large one does.
+    assert norm.action.low.shape == (8, 13)
+    for step in (1, 7):
+        assert torch.allclose(x[:, step].abs().amax(0), torch.ones(13, dtype=x.dtype))
+    again = Normalizer.from_json(json.loads(json.dumps(norm.to_json())), 13, 13, horizon=8)
+    assert again.action_frame == "state-relative" and np.array_equal(again.action.high, norm.action.high)
+    with pytest.raises(InvalidArgument, match=r"\(8, 13\)"):
+        Normalizer.from_json(norm.to_json(), 13, 13)  # per-step ranges need the horizon to be checked
     with pytest.raises(InvalidArgument, match="action frame"):
         Normalizer.fit([chunks], [states], "joint-deltas")
 
