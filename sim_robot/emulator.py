@@ -7,6 +7,7 @@ demonstration rollouts without images) stay fast.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from typing import Any, Mapping
 
@@ -343,6 +344,17 @@ class Emulator:
         return Observation(
             head_rgb=self.render("head"), wrist_rgb=self.render("wrist"), state=self.state(), time=self.sim_time
         )
+
+    def fork(self) -> "Emulator":
+        """A private copy of the world as it is now, to try things in: stepping, moving or rendering it leaves
+        this one untouched (the model is copied too, since animated lighting writes into it)."""
+        twin = object.__new__(Emulator)
+        twin.__dict__.update(self.__dict__)
+        twin.model = copy.copy(self.model)
+        twin.data = copy.copy(self.data)
+        twin.rng = copy.deepcopy(self.rng)
+        twin._renderers = {}
+        return twin
 
     def close(self) -> None:
         for r in self._renderers.values():

@@ -134,12 +134,12 @@ def _reach_error(emulator: Emulator, rot: np.ndarray, targets: list[np.ndarray])
     return total
 
 
-def _best_side_candidate(emulator: Emulator, cands: list, centre: np.ndarray, radial: np.ndarray, pts: np.ndarray,
-                         z: float, previous: "GraspPlan | None", check_reach: bool) -> tuple | None:
-    """(score, approach, squeeze half, depth half, reach error [m]) of the best side approach, None if none is
-    allowed: the least neighbour overlap and most radial, reachable one, or the one closest to `previous`."""
+def _ranked_side_candidates(emulator: Emulator, cands: list, centre: np.ndarray, radial: np.ndarray,
+                            pts: np.ndarray, z: float, previous: "GraspPlan | None", check_reach: bool) -> list:
+    """[(score, approach, squeeze half, depth half, reach error [m])] of the allowed side approaches, best first:
+    the least neighbour overlap and most radial, reachable one, or the one closest to `previous`."""
     up = np.array([0.0, 0.0, 1.0])
-    best = None
+    scored = []
     for a, squeeze_half, depth_half in cands:
         err = 0.0
         if previous is not None and previous.kind == "side":
@@ -159,13 +159,30 @@ def _best_side_candidate(emulator: Emulator, cands: list, centre: np.ndarray, ra
                 hov[2] = max(so[2], emulator.highest_object_top() + 0.13)
                 err = _reach_error(emulator, _rot_from_xz(f, a), [hov, so, g])
                 score -= 20.0 * err
-        if best is None or score > best[0]:
-            best = (score, a, squeeze_half, depth_half, err)
-    return best
+        scored.append((score, a, squeeze_half, depth_half, err))
+    return sorted(scored, key=lambda t: -t[0])
+
+
+@dataclass(frozen=True)
+class GraspStrategy:
+    """Which of the planner's grasps to take: its kind ("top" or "side"; None: the planner's own choice by the
+    object's shape) and the rank of the approach direction among those scored for that kind (0: the best)."""
+
+    kind: str | None = None
+    rank: int = 0
+    yaw: float = 0.0  # [rad] turn of the approach (side) or finger direction (top) about the vertical
+
+
+def _pick(ranked: list, strategy: GraspStrategy, previous: "GraspPlan | None"):
+    if not ranked:
+        return None
+    # Re-planning keeps the direction closest to the previous plan's, which `ranked` already puts first.
+    return ranked[0] if previous is not None else ranked[min(strategy.rank, len(ranked) - 1)]
 
 
 def plan_grasp(emulator: Emulator, target: str, offset: np.ndarray | None = None, yaw_noise: float = 0.0,
-               previous: "GraspPlan | None" = None, check_reach: bool = True) -> GraspPlan:
+               previous: "GraspPlan | None" = None, check_reach: bool = True,
+               strategy: GraspStrategy = GraspStrategy()) -> GraspPlan:
     """Grasp pose for the object's current pose: top grasp for low objects, side grasp for tall ones.
 
     Among the squeeze directions the hand can take (both signs of both horizontal axes where the object fits,
@@ -189,7 +206,7 @@ def plan_grasp(emulator: Emulator, target: str, offset: np.ndarray | None = None
     low = (family in LOW_SIDE_FAMILIES and height < LOW_SIDE_HEIGHT and (family != "fruit" or l_half > 1.15 * s_half)
            and (family != "capsule" or height < LOW_SIDE_CAPSULE))
     round_yaw = family in ROUND_YAW_FAMILIES and l_half < 1.05 * s_half
-    kind = "side" if (height >= SIDE_GRASP_HEIGHT or round_wide or low) else "top"
+    kind = strategy.kind or ("side" if (height >= SIDE_GRASP_HEIGHT or round_wide or low) else "top")
     if kind == "side":
         z = LOW_SIDE_PALM_Z if low else float(np.clip(0.45 * height, 0.055, 0.11))
         pts = _neighbour_points(emulator, target, z - 0.06)
@@ -202,18 +219,21 @@ def plan_grasp(emulator: Emulator, target: str, offset: np.ndarray | None = None
                 cands.append((sign * axis, squeeze_half, depth_half))
         if round_yaw:
             cands = [(_rotate_z(radial, k * math.radians(15)), s_half, s_half) for k in range(-6, 7)]
-        best = _best_side_candidate(emulator, cands, centre, radial, pts, z, previous, check_reach)
+        if not cands:
+            raise ValueError(f"{target!r}: no side grasp fits (both horizontal spans > {_MAX_SQUEEZE} m)")
+        best = _pick(_ranked_side_candidates(emulator, cands, centre, radial, pts, z, previous, check_reach),
+                     strategy, previous)
         # Tall boxes close to the base: the arm cannot fold enough to hold the palm vertical 10 cm in front of
         # them, and going there anyway sweeps them over. From the top the hand squeezes their upper part.
         tall = not (round_wide or low) and 2 * s_half <= TOP_MAX_SQUEEZE
-        if tall and (previous.kind == "top" if previous is not None else
+        if strategy.kind is None and tall and (previous.kind == "top" if previous is not None else
                      best is not None and best[4] > SIDE_UNREACHABLE):
             kind = "top"
     if kind == "side":
         if best is None:  # nothing reachable from the front: the most radial one
             best = max(((float(a @ radial), a, sh, dh, 0.0) for a, sh, dh in cands), key=lambda t: t[0])
         _, approach, squeeze_half, depth_half = best[:4]
-        approach = _rotate_z(approach, yaw_noise)
+        approach = _rotate_z(approach, yaw_noise + strategy.yaw)
         fingers = np.cross(up, approach)
         rot = _rot_from_xz(fingers, approach)
         # Low objects: the palm (vertical, 9 cm tall) almost touches the table, so the lowest finger and the
@@ -232,7 +252,7 @@ def plan_grasp(emulator: Emulator, target: str, offset: np.ndarray | None = None
             cands = [(_rotate_z(radial, k * math.radians(30)), s_half) for k in range(-4, 5)]
         palm_guess = max(hi[2] + 0.004, TOP_PALM_MIN_HEIGHT)
         pts = _neighbour_points(emulator, target, palm_guess - 0.085)
-        best = None
+        scored = []
         for f, sh in cands:
             if previous is not None and previous.kind == "top":
                 score = float(f @ previous.rotation[:, 0])
@@ -247,10 +267,10 @@ def plan_grasp(emulator: Emulator, target: str, offset: np.ndarray | None = None
                     g = palm + np.array([0.0, 0.0, palm_guess])
                     hov = g + np.array([0.0, 0.0, max(0.10, emulator.highest_object_top() + 0.13 - g[2])])
                     score -= 20.0 * _reach_error(emulator, _rot_from_xz(f, down), [hov, g])
-            if best is None or score > best[0]:
-                best = (score, f, sh)
+            scored.append((score, f, sh))
+        best = _pick(sorted(scored, key=lambda t: -t[0]), strategy, previous)
         _, fingers, sq_half = best  # type: ignore[misc]
-        fingers = _rotate_z(fingers, yaw_noise)
+        fingers = _rotate_z(fingers, yaw_noise + strategy.yaw)
         rot = _rot_from_xz(fingers, down)
         c = max(0.0, _FINGER_INNER_X - sq_half - 0.006)
         # Pre-flex the thumb as far as the object's back side allows (its tip must land behind the object):
@@ -322,10 +342,27 @@ class NoiseConfig:
         return cls(position=0.0, yaw=0.0, action=0.0, timing=0)
 
 
-class Expert:
-    """Closed-loop scripted grasp of one target; `act` once per control step until `done`."""
+# Alternatives the look-ahead tries, in order, after the planner's own choice: lower-ranked approach directions
+# of the same kind, each kind forced, then the approach turned 20 degrees either way. In clutter a neighbour
+# can stand in the only approach the shape-based choice allows; on the 13 clutter scenes the planner's own grasp
+# failed in (of 200), each of those got round it in one or more (sim_robot/README.md).
+_TURN = math.radians(20.0)
+_ALTERNATIVES = (GraspStrategy(rank=1), GraspStrategy(rank=2),
+                 *(GraspStrategy(kind=k, rank=r) for k in ("side", "top") for r in (0, 1)),
+                 *(GraspStrategy(kind=k, yaw=y) for k in (None, "top") for y in (_TURN, -_TURN)))
+LOOKAHEAD_HOLD_S = 1.0  # [s] a trial counts when the target is lifted and still held this long
 
-    def __init__(self, emulator: Emulator, target_name: str, seed: int = 0, noise: NoiseConfig | None = None) -> None:
+
+class Expert:
+    """Closed-loop scripted grasp of one target; `act` once per control step until `done`.
+
+    With `lookahead` (the default) the expert, which is privileged, first tries its grasp in a private copy of
+    the world (`Emulator.fork`) and, when that trial does not lift the target, tries its alternative grasps
+    there until one does; it then executes the first that worked (its planned grasp when none did). Nothing
+    is undone in the real world: it plans once, by simulation, and acts once."""
+
+    def __init__(self, emulator: Emulator, target_name: str, seed: int = 0, noise: NoiseConfig | None = None,
+                 *, strategy: GraspStrategy | None = None, lookahead: bool = True) -> None:
         emulator._check_object(target_name)
         self.em = emulator
         self.target = target_name
@@ -347,7 +384,10 @@ class Expert:
         self._max_step = ROBOT.max_speed * ROBOT.control_period
         self._phase_start_pose = emulator.grasp_site_pose()
         self._lift_start: tuple[np.ndarray, np.ndarray] | None = None
-        self.plan = plan_grasp(emulator, target_name, self.offset, self.yaw_noise)
+        if strategy is None:
+            strategy = choose_strategy(emulator, target_name, seed, noise) if lookahead else GraspStrategy()
+        self.strategy = strategy
+        self.plan = plan_grasp(emulator, target_name, self.offset, self.yaw_noise, strategy=strategy)
         self.posture = np.asarray(ROBOT.home)[self._arm]
 
     @property
@@ -367,7 +407,8 @@ class Expert:
         s = _smooth((self.phase_t + 1) / length)
         hand_target = self.q_cmd[self._hand]
         if name in ("transfer", "approach", "descend"):
-            self.plan = plan_grasp(self.em, self.target, self.offset, self.yaw_noise, previous=self.plan)
+            self.plan = plan_grasp(self.em, self.target, self.offset, self.yaw_noise, previous=self.plan,
+                                   strategy=self.strategy)
         p0, r0 = self._phase_start_pose
         if name == "transfer":
             pos = p0 + s * (self.plan.hover - p0) + np.array([0.0, 0.0, 0.05 * math.sin(math.pi * s)])
@@ -409,6 +450,32 @@ class Expert:
                 self._phase_start_pose = self.ik.site_pose(self.q_cmd[self._arm], self.em.data.qpos)
 
 
+def choose_strategy(emulator: Emulator, target: str, seed: int = 0, noise: NoiseConfig | None = None) -> GraspStrategy:
+    """The first strategy whose grasp, tried in a copy of the world with the same seed and noise, lifts the target
+    and holds it for LOOKAHEAD_HOLD_S; the planner's own when none does. Alternatives that come out as a grasp
+    already tried (an object with fewer directions than ranks) are skipped."""
+    from sim_robot.success import hold_test
+
+    tried: list[tuple[str | None, GraspPlan]] = []
+    for strategy in (GraspStrategy(), *_ALTERNATIVES):
+        trial = emulator.fork()
+        try:
+            expert = Expert(trial, target, seed=seed, noise=noise, strategy=strategy)
+        except ValueError:  # e.g. no side grasp fits the object
+            continue
+        # A forced kind differs from the same first plan left free: re-planning may switch a free plan's kind
+        # (a bag pushed flat becomes a top grasp), never a forced one's.
+        p = expert.plan
+        if any(k == strategy.kind and t.kind == p.kind and np.allclose(t.rotation, p.rotation, atol=1e-6) for k, t in tried):
+            continue
+        tried.append((strategy.kind, p))
+        while not expert.done:
+            trial.step(expert.act())
+        if hold_test(trial, target, seconds=LOOKAHEAD_HOLD_S)[0]:
+            return strategy
+    return GraspStrategy()
+
+
 @dataclass
 class EpisodeResult:
     success: bool
@@ -428,13 +495,14 @@ def run_episode(
     noise: NoiseConfig | None = None,
     hold_seconds: float = 20.0,
     reset: bool = True,
+    lookahead: bool = True,
 ) -> EpisodeResult:
     """Scripted grasp of `target`, then the paper's hold test (no rendering)."""
     from sim_robot.success import hold_test
 
     if reset:
         emulator.reset(seed)
-    expert = Expert(emulator, target, seed=seed, noise=noise)
+    expert = Expert(emulator, target, seed=seed, noise=noise, lookahead=lookahead)
     actions, states = [], []
     while not expert.done:
         states.append(emulator.state())
@@ -443,7 +511,8 @@ def run_episode(
         emulator.step(a)
     ok, reason = hold_test(emulator, target, actions[-1], seconds=hold_seconds)
     return EpisodeResult(success=ok, reason=reason, steps=len(actions), actions=np.array(actions),
-                         states=np.array(states), grasp_kind=expert.plan.kind)
+                         states=np.array(states), grasp_kind=expert.plan.kind,
+                         extra={"strategy": expert.strategy})
 
 
 # ------------------------------------------------------------------------------------------------ placing

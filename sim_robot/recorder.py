@@ -26,7 +26,7 @@ import numpy as np
 from sim_robot.dataset import DEFAULT_RESOLUTION, DatasetWriter, EpisodeData, write_episode
 
 SCENE_BLOCK = 64  # scenes of a split generated at least at a time
-EXPERT_NAME = "scripted-expert-v2"  # recorded in the manifest: a changed expert (or physics) must not extend old data
+EXPERT_NAME = "scripted-expert-v3"  # recorded in the manifest: a changed expert (or physics) must not extend old data
 MAX_FAILURE_RATIO = 1.0  # give up once failures exceed this times the episodes asked for (plus a margin)
 _FAILURE_MARGIN = 20
 

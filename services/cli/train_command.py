@@ -73,6 +73,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-progress", dest="progress", action="store_false", default=True)
     p.add_argument("--stop-after", dest="stop_after", type=int, default=d.stop_after,
                    help="run this many steps now, checkpoint and exit (resume later); 0: to --steps")
+    p.add_argument("--init-from", dest="init_from", default=d.init_from,
+                   help="start from this checkpoint's weights and normalisation (fine-tuning), e.g. the shipped one")
     p.add_argument("--overrides", default="", help='JSON of preset fields to change, e.g. \'{"horizon": 32}\'')
     p.set_defaults(func=_train)
 

@@ -75,6 +75,7 @@ class TrainOptions:
     progress: bool = True
     stop_after: int = 0  # stop (with a checkpoint) after this many steps of this invocation; 0: run to `steps`
     overrides: str = ""  # JSON object of ControllerConfig fields to override (e.g. '{"horizon": 32}')
+    init_from: str = ""  # checkpoint whose weights and normalizer the run starts from (fine-tuning)
 
 
 # --------------------------------------------------------------------------------------------- processes
@@ -247,6 +248,8 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     torch.manual_seed(opts.seed)
     model = build_model(config).to(proc.device)
     normalizer = low.fit_normalizer(config.horizon, config.action_frame)
+    if opts.init_from:
+        normalizer = _init_from(Path(opts.init_from), model, config)
     precision = opts.precision if opts.precision != "auto" else ("bf16" if proc.device.type == "cuda" else "fp32")
     if precision not in ("bf16", "fp32"):
         raise InvalidArgument(f"precision {opts.precision!r}: use bf16, fp32 or auto")
@@ -393,6 +396,17 @@ def validation_loss(model: ControllerModel, frozen, source: BatchSource, normali
                                       cached, proc.device)) * n
         count += n
     return total / count
+
+
+def _init_from(path: Path, model: ControllerModel, config: ControllerConfig):
+    """Load a checkpoint's weights into `model`; returns its normalizer, which the weights were trained with (a
+    normalizer refitted to the new data would shift every target they learnt)."""
+    meta = ckpt.read_meta(path)
+    if meta.config.to_json() != config.to_json():
+        diff = ckpt.config_differences(meta.config, config)
+        raise FailedPrecondition(f"{path}: cannot start from it, the config differs: {'; '.join(diff)}")
+    ckpt.load_state(model, ckpt.read_weights(path), str(path))
+    return meta.normalizer
 
 
 def _restore(path: Path, resumed, model, optimizer, lr_schedule, ema, config, meta_common, opts) -> int:

@@ -122,6 +122,28 @@ def test_resume_refuses_another_config(tiny_dataset, tmp_path):
         train(options(tiny_dataset, tmp_path / "run", overrides=TINY.replace('"hidden": 32', '"hidden": 64')))
 
 
+def test_fine_tuning_starts_from_the_checkpoints_weights_and_normaliser(tiny_dataset, tmp_path):
+    train(options(tiny_dataset, tmp_path / "base", steps=40))
+    base = DiffusionPolicy.from_checkpoint(tmp_path / "base" / FINAL)
+    tuned = train(options(tiny_dataset, tmp_path / "tuned", steps=10, init_from=str(tmp_path / "base" / FINAL),
+                          lr=1e-9, seed=7))
+    assert tuned["start"] == 0
+    # With a vanishing learning rate the weights stay the loaded ones; a fresh start (other seed) differs.
+    a = load_file(str(tmp_path / "base" / FINAL / "model.safetensors"))
+    b = load_file(str(tmp_path / "tuned" / FINAL / "model.safetensors"))
+    assert all(torch.allclose(a[k], b[k], atol=1e-5) for k in a)
+    fresh = train(options(tiny_dataset, tmp_path / "fresh", steps=10, lr=1e-9, seed=7))
+    c = load_file(str(tmp_path / "fresh" / FINAL / "model.safetensors"))
+    assert not all(torch.allclose(a[k], c[k], atol=1e-5) for k in a) and fresh["start"] == 0
+    # Another seed holds out other episodes, so a refitted normaliser would differ; the loaded one is kept.
+    refitted = DiffusionPolicy.from_checkpoint(tmp_path / "fresh" / FINAL).normalizer.to_json()
+    kept = DiffusionPolicy.from_checkpoint(tmp_path / "tuned" / FINAL).normalizer.to_json()
+    assert refitted != base.normalizer.to_json() and kept == base.normalizer.to_json()
+    with pytest.raises(Exception, match="cannot start from it, the config differs: hidden: 32 vs 64"):
+        train(options(tiny_dataset, tmp_path / "other", init_from=str(tmp_path / "base" / FINAL),
+                      overrides=TINY.replace('"hidden": 32', '"hidden": 64')))
+
+
 def test_frozen_features_are_computed_once_and_match_the_encoder(tiny_dataset, tmp_path):
     dataset = Dataset(tiny_dataset)
     encoder = build_encoder(PATCH_DESCRIPTORS)

@@ -155,3 +155,25 @@ def test_reset_robot_keeps_the_objects_and_the_clock(em):
         assert np.allclose(em.object_pose(name)[0], pos, atol=1e-12) and np.allclose(em.object_pose(name)[1], quat)
     assert not em.data.qvel.any(), "robot and objects at rest"
     assert em.sim_time == now
+
+
+def test_fork_is_a_private_copy_of_the_world_now(em):
+    target = em.home
+    target[:7] += 0.2
+    for _ in range(5):
+        em.step(target)
+    state, time, poses = em.state(), em.sim_time, {n: em.object_pose(n)[0] for n in em.object_names}
+    twin = em.fork()
+    assert twin.state() == pytest.approx(state) and twin.sim_time == time
+    twin.set_object_pose("block", [0.6, -0.2, 0.1])
+    for _ in range(5):
+        twin.step(em.home)
+    twin.render("head")
+    assert em.state() == pytest.approx(state) and em.sim_time == time, "the original did not move"
+    assert all(np.array_equal(em.object_pose(n)[0], p) for n, p in poses.items())
+    # Same state, same actions: the copy's future is the original's (what a look-ahead relies on).
+    again = em.fork()
+    for _ in range(5):
+        again.step(em.home)
+        em.step(em.home)
+    assert np.array_equal(again.data.qpos, em.data.qpos)

@@ -3,7 +3,7 @@ import pytest
 
 from sim_robot import library
 from sim_robot.emulator import Emulator
-from sim_robot.expert import (_THUMB_TIP_DX, _THUMB_TIP_X0, Expert, plan_grasp, plan_place,
+from sim_robot.expert import (_THUMB_TIP_DX, _THUMB_TIP_X0, Expert, GraspStrategy, plan_grasp, plan_place,
                                run_episode)
 from sim_robot.scene import SHAPE_FAMILIES, BoxShape, CylinderShape, Scene
 from sim_robot.spec import ROBOT
@@ -59,15 +59,16 @@ _KNOWN_WEAK: dict[str, str] = {}  # family -> reason, for families the expert ca
 @pytest.mark.parametrize("family", [pytest.param(f, marks=pytest.mark.xfail(reason=_KNOWN_WEAK[f], strict=False))
                                     if f in _KNOWN_WEAK else f for f in SHAPE_FAMILIES])
 def test_expert_grasps_one_object_per_family(family):
+    # The planner's own grasp, without the look-ahead's alternatives to cover for it.
     scene = FAMILY_SCENES[family]
-    res = run_episode(Emulator(scene), scene.target, seed=0, hold_seconds=2.0)
+    res = run_episode(Emulator(scene), scene.target, seed=0, hold_seconds=2.0, lookahead=False)
     assert res.success, f"{scene.target}: {res.reason}"
     assert res.actions.shape == (res.steps, 13) and res.steps <= 100
 
 
 def test_expert_grasps_large_ball():
     scene = library_object_at("brown_tennis_ball_01", *FAMILY_POSES[4])
-    assert run_episode(Emulator(scene), scene.target, seed=0, hold_seconds=2.0).success
+    assert run_episode(Emulator(scene), scene.target, seed=0, hold_seconds=2.0, lookahead=False).success
 
 
 @pytest.mark.slow
@@ -113,3 +114,28 @@ def test_top_grasp_thumb_lands_behind_wide_boxes(size):
     back = (lo + hi) / 2 @ fingers - (hi - lo) / 2 @ np.abs(fingers)  # the box is axis-aligned
     tip = plan.position @ fingers + _THUMB_TIP_X0 + _THUMB_TIP_DX * plan.preshape[1]
     assert back - tip >= 0.015, (plan.preshape[1], back, tip)
+
+
+def test_strategy_forces_the_kind_and_takes_lower_ranked_directions():
+    em = _one(BOTTLE)
+    assert plan_grasp(em, "bottle", strategy=GraspStrategy(kind="top")).kind == "top"
+    first = plan_grasp(em, "bottle")
+    second = plan_grasp(em, "bottle", strategy=GraspStrategy(rank=1))
+    assert second.kind == "side" and first.rotation[:, 2] @ second.rotation[:, 2] < 0.999
+    wide = _one(obj("box", BoxShape(size=(0.2, 0.15, 0.05)), 0.55, 0.0, mass=0.2, category="box"))
+    with pytest.raises(ValueError, match="no side grasp fits"):
+        plan_grasp(wide, "box", strategy=GraspStrategy(kind="side"))
+
+
+def test_lookahead_finds_a_grasp_where_the_planners_own_fails():
+    # Unseen-objects scene 197: a chips bag in clutter whose planned side grasp is re-planned as a top grasp once
+    # the palm has pushed it flat, and fails; tried first in a copy of the world, a forced side grasp lifts it.
+    from sim_robot.splits import generate
+
+    scene = generate("unseen-objects", 198)[197]
+    assert not run_episode(Emulator(scene), scene.target, 197, hold_seconds=2.0, lookahead=False).success, \
+        "precondition: the planner's own grasp fails in this scene"
+    em = Emulator(scene)
+    res = run_episode(em, scene.target, 197, hold_seconds=2.0)
+    assert res.success, res.reason
+    assert res.extra["strategy"] != GraspStrategy()
