@@ -58,7 +58,9 @@ def physics_rtf(objects: int, seconds: float, grasps: int) -> dict[str, tuple[fl
     for i, scene in enumerate(scenes):
         em = Emulator(scene, seed=i)
         episode = []
-        w, c = _timed(lambda: episode.append(run_episode(em, scene.target, i, hold_seconds=seconds)))
+        # The planner's own grasp: the look-ahead's trial in a copy of the world is planning, timed by the
+        # collection benchmark, not the emulator's speed.
+        w, c = _timed(lambda: episode.append(run_episode(em, scene.target, i, hold_seconds=seconds, lookahead=False)))
         totals["grasp"] = [a + b for a, b in zip(totals["grasp"], (em.sim_time, w, c))]
 
         def replay() -> None:

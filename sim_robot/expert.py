@@ -344,8 +344,8 @@ class NoiseConfig:
 
 # Alternatives the look-ahead tries, in order, after the planner's own choice: lower-ranked approach directions
 # of the same kind, each kind forced, then the approach turned 20 degrees either way. In clutter a neighbour
-# can stand in the only approach the shape-based choice allows; on the 13 clutter scenes the planner's own grasp
-# failed in (of 200), each of those got round it in one or more (sim_robot/README.md).
+# can stand in the only approach the shape-based choice allows: of the 13 clutter scenes (of 200) the planner's
+# own grasp failed in, these lifted and held the target in 12 (sim_robot/README.md).
 _TURN = math.radians(20.0)
 _ALTERNATIVES = (GraspStrategy(rank=1), GraspStrategy(rank=2),
                  *(GraspStrategy(kind=k, rank=r) for k in ("side", "top") for r in (0, 1)),
