@@ -17,7 +17,7 @@ import os
 import time
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -213,7 +213,8 @@ def record_attempt(
                 head=np.stack(heads), wrist=np.stack(wrists), state=np.stack(states), action=np.stack(actions),
                 mask=np.stack(masks), scene=attempt.scene.model_dump(mode="json"), scene_id=scene_id, split=split,
                 target=attempt.target, success=True,
-                extra={"attempt": attempt.index, "seed": attempt.seed, "grasp": expert.plan.kind},
+                extra={"attempt": attempt.index, "seed": attempt.seed, "grasp": expert.plan.kind,
+                       "strategy": asdict(expert.strategy)},  # which of the expert's grasps its look-ahead took
             )
             if data.camera_sizes != sizes:
                 raise RuntimeError(f"scene {scene_id!r}: rendered {data.camera_sizes}, asked for {sizes} "

@@ -71,6 +71,7 @@ def test_failures_are_counted_not_kept(tmp_path, monkeypatch):
     assert (report.episodes, report.failures) == (1, 1)
     ds = Dataset(tmp_path / "ds")
     assert ds.failures[0]["reason"] == "dropped (simulated)" and ds.episodes[0].extra["attempt"] == 1
+    assert set(ds.episodes[0].extra["strategy"]) == {"kind", "rank", "yaw"}, "the look-ahead's choice is recorded"
     # Scene list cycles: attempt 1 is the second scene.
     assert ds.episodes[0].target == "can"
 
