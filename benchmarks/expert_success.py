@@ -71,7 +71,8 @@ def main() -> None:
     n = len(jobs)
     print(f"{args.split}: success {ok}/{n} = {ok / n:.1%} ({args.hold:.0f} s hold, split seed {args.seed}, "
           f"scenes {args.first}..{args.first + n - 1}), {np.mean(steps):.0f} control steps per grasp, {dt:.0f} s wall; "
-          + ("planner's own grasps only" if args.no_lookahead else f"look-ahead chose an alternative in {alternatives}"))
+          + ("planner's own grasps only" if args.no_lookahead
+             else f"look-ahead chose an alternative in {alternatives}"))
     print("  " + ", ".join(f"{c} {s}/{k}" for c, (s, k) in sorted(by_cat.items())))
     if args.out:
         with open(args.out, "w") as f:

@@ -466,7 +466,8 @@ def choose_strategy(emulator: Emulator, target: str, seed: int = 0, noise: Noise
         # A forced kind differs from the same first plan left free: re-planning may switch a free plan's kind
         # (a bag pushed flat becomes a top grasp), never a forced one's.
         p = expert.plan
-        if any(k == strategy.kind and t.kind == p.kind and np.allclose(t.rotation, p.rotation, atol=1e-6) for k, t in tried):
+        if any(k == strategy.kind and t.kind == p.kind and np.allclose(t.rotation, p.rotation, atol=1e-6)
+               for k, t in tried):
             continue
         tried.append((strategy.kind, p))
         while not expert.done:
