@@ -66,8 +66,8 @@ def run(name: str, variant: Variant, args: argparse.Namespace) -> None:
     encoder = build_encoder(model.head_spec.encoder_id, input_size=model.head_spec.input_size)
     cache = FeatureCache(args.cache_dir, dataset, {"head": encoder, "wrist": encoder}, variants=2, seed=args.seed)
     cache.build(train_eps + val_eps, progress=False)
-    sources = {"val": BatchSource(model, dataset, val_eps, LowDim.load(dataset, val_eps), cache, {}),
-               "train": BatchSource(model, dataset, train_eps, low, cache, {})}
+    sources = {"val": BatchSource(model, val_eps, LowDim.load(dataset, val_eps), cache),
+               "train": BatchSource(model, train_eps, low, cache)}
     probes = {k: s.draw(np.random.default_rng(5), 192, False) for k, s in sources.items()}
     scheduler = make_scheduler(config)
     optimizer = torch.optim.AdamW(model.parameters(), lr=variant.lr, weight_decay=1e-4, betas=(0.95, 0.999))
@@ -92,8 +92,8 @@ def run(name: str, variant: Variant, args: argparse.Namespace) -> None:
     rng, generator = np.random.default_rng(0), torch.Generator().manual_seed(0)
     t0, step, report = time.perf_counter(), 0, args.report_every
     while (elapsed := time.perf_counter() - t0) < args.seconds:
-        loss = diffusion_loss(model, {}, sources["train"].draw(rng, variant.batch, True), normalizer, scheduler,
-                              generator, True, True, torch.device("cpu"))
+        loss = diffusion_loss(model, sources["train"].draw(rng, variant.batch, True), normalizer, scheduler,
+                              generator, True, torch.device("cpu"))
         optimizer.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)

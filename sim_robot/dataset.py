@@ -48,8 +48,13 @@ ARRAYS: dict[str, tuple[str, str]] = {
     "state": ("float32", f"measured joint values [T, {STATE_DIM}] before the step's action, spec joint order"),
     "action": ("float32", f"commanded joint targets [T, {STATE_DIM}] held for one control period"),
     "mask": ("bool", "ground-truth target mask [T, H, W] in the head image"),
+    "head_table": ("bool", "where the table top is seen [T, H, W] in the head image (optional)"),
+    "wrist_table": ("bool", "where the table top is seen [T, H, W] in the wrist image (optional)"),
 }
-IMAGE_ARRAYS = ("head", "wrist", "mask")
+IMAGE_ARRAYS = ("head", "wrist", "mask", "head_table", "wrist_table")
+# Recorded only on request (`collect(table_masks=True)`): what an augmentation needs to lay other table covers
+# under the objects without a new recording per cover.
+OPTIONAL_ARRAYS = ("head_table", "wrist_table")
 
 
 class DatasetError(RuntimeError):
@@ -99,6 +104,8 @@ class EpisodeData:
     target: str
     success: bool = True
     extra: dict[str, Any] = field(default_factory=dict)
+    head_table: np.ndarray | None = None
+    wrist_table: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.head = np.ascontiguousarray(self.head, dtype=np.uint8)
@@ -119,6 +126,18 @@ class EpisodeData:
         if self.mask.shape != self.head.shape[:3]:
             raise ValueError(f"episode {self.scene_id!r}: mask must match the head image {self.head.shape[:3]}, "
                              f"got {self.mask.shape}")
+        if (self.head_table is None) != (self.wrist_table is None):
+            raise ValueError(f"episode {self.scene_id!r}: give both table masks or neither")
+        for name in OPTIONAL_ARRAYS:
+            a = getattr(self, name)
+            if a is None:
+                continue
+            a = np.ascontiguousarray(a, dtype=bool)
+            setattr(self, name, a)
+            image = getattr(self, name.removesuffix("_table"))
+            if a.shape != image.shape[:3]:
+                raise ValueError(f"episode {self.scene_id!r}: {name} must match its image {image.shape[:3]}, "
+                                 f"got {a.shape}")
         if t == 0:
             raise ValueError(f"episode {self.scene_id!r} has no steps")
 
@@ -143,7 +162,9 @@ def write_episode(directory: str | Path, data: EpisodeData) -> None:
         raise DatasetError(f"{directory}: episode directory already exists")
     group = zarr.open_group(str(directory), mode="w-", zarr_format=3)
     for name, (dtype, _) in ARRAYS.items():
-        a: np.ndarray = getattr(data, name)
+        a: np.ndarray | None = getattr(data, name)
+        if a is None:
+            continue
         if name in IMAGE_ARRAYS:
             chunks, shards, codec = (1, *a.shape[1:]), a.shape, IMAGE_CODEC
         else:
@@ -172,7 +193,10 @@ def _new_manifest(camera_sizes: Mapping[str, tuple[int, int]], collection: Mappi
         "format_version": FORMAT_VERSION,
         "robot": {"name": ROBOT.name, "joint_names": list(ROBOT.joint_names), "control_hz": ROBOT.control_hz},
         "camera_sizes": {name: list(size) for name, size in camera_sizes.items()},
-        "arrays": {name: {"dtype": dtype, "description": desc} for name, (dtype, desc) in ARRAYS.items()},
+        "arrays": {name: {"dtype": dtype, "description": desc} for name, (dtype, desc) in ARRAYS.items()
+                   if name not in OPTIONAL_ARRAYS},
+        "optional_arrays": {name: {"dtype": ARRAYS[name][0], "description": ARRAYS[name][1]}
+                            for name in OPTIONAL_ARRAYS},
         "collection": dict(collection),
         "episodes": [],
         "failures": [],
@@ -340,6 +364,9 @@ class Episode:
                     self._group = zarr.open_group(str(self.path), mode="r", zarr_format=3)
                 except FileNotFoundError as exc:
                     raise DatasetError(f"{self.path}: episode {self.info.key} is missing on disk") from exc
+            if name in OPTIONAL_ARRAYS and name not in self._group:
+                raise DatasetError(f"{self.path}: episode {self.info.key} has no {name} (record it with "
+                                   "table masks: `dexgrasp collect --table-masks`)")
             arr = self._group[name]
             if arr.shape[0] != self.info.steps:
                 raise DatasetError(f"{self.path}/{name}: {arr.shape[0]} steps, manifest says {self.info.steps}")
@@ -367,6 +394,28 @@ class Episode:
         return self._array("mask")
 
     @property
+    def head_table(self) -> zarr.Array:
+        return self._array("head_table")
+
+    @property
+    def wrist_table(self) -> zarr.Array:
+        return self._array("wrist_table")
+
+    @property
+    def has_table_masks(self) -> bool:
+        return all(self._present(name) for name in OPTIONAL_ARRAYS)
+
+    def _present(self, name: str) -> bool:
+        try:
+            self._array(name)
+        except DatasetError:
+            return False
+        return True
+
+    def _names(self) -> list[str]:
+        return [n for n in ARRAYS if n not in OPTIONAL_ARRAYS or self.has_table_masks]
+
+    @property
     def scene(self) -> dict[str, Any]:
         """The scene as JSON data; `sim_robot.scene.parse_scenes` turns it back into a Scene."""
         return json.loads((self.path / SCENE_FILE).read_text())
@@ -378,19 +427,26 @@ class Episode:
         """All arrays at one step t (negative t counts from the end)."""
         if not -self.info.steps <= t < self.info.steps:
             raise IndexError(f"episode {self.info.key} has {self.info.steps} steps, asked for t={t}")
-        return {name: np.asarray(self._array(name)[t]) for name in ARRAYS}
+        return {name: np.asarray(self._array(name)[t]) for name in self._names()}
 
     def load(self) -> dict[str, np.ndarray]:
         """Every array in memory."""
-        return {name: np.asarray(self._array(name)[...]) for name in ARRAYS}
+        return {name: np.asarray(self._array(name)[...]) for name in self._names()}
 
 
 class Dataset:
-    """A dataset directory, read-only. Opening reads the manifest and nothing else."""
+    """A dataset directory, read-only. Opening reads the manifest and nothing else.
 
-    def __init__(self, path: str | Path) -> None:
+    `limit`: only the first `limit` episodes (recording order) — e.g. to train on the part of a grown recording
+    that an earlier run used."""
+
+    def __init__(self, path: str | Path, limit: int | None = None) -> None:
         self.path = Path(path)
         self.manifest = _read_manifest(self.path)
+        if limit is not None:
+            if limit < 1:
+                raise DatasetError(f"{self.path}: episode limit must be ≥ 1, got {limit}")
+            self.manifest = {**self.manifest, "episodes": self.manifest["episodes"][:limit]}
         self.episodes: list[EpisodeInfo] = [EpisodeInfo.from_json(i, e)
                                             for i, e in enumerate(self.manifest["episodes"])]
         lengths = np.array([e.steps for e in self.episodes], dtype=np.int64)

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from sim_robot import scene_builder
+from sim_robot.backgrounds import TABLE_GEOM
 from sim_robot.scene import TABLE_X, TABLE_Y  # table top extent; an object outside it has left the table
 from sim_robot.spec import ROBOT
 from sim_robot.world import build_model, camera_sizes_for
@@ -81,6 +82,7 @@ class Emulator:
         self._obj_qadr = {}
         self._obj_dadr = {}
         self._geom_obj = np.full(m.ngeom, -1, dtype=np.int32)
+        self._table_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, TABLE_GEOM)
         root_of = _root_below_world(m)
         for i, name in enumerate(self.object_names):
             bid = m.body(f"obj/{name}").id
@@ -339,6 +341,10 @@ class Emulator:
         self._check_object(name)
         geom = self._segment_geoms(camera)
         return (geom >= 0) & (self._geom_obj[geom] == self.object_names.index(name))
+
+    def table_mask(self, camera: str = "head") -> np.ndarray:
+        """bool HxW: where the table top is seen in the camera (what an augmentation may lay another cover on)."""
+        return self._segment_geoms(camera) == self._table_geom
 
     def observe(self) -> Observation:
         return Observation(

@@ -164,11 +164,13 @@ def record_attempt(
     *,
     hold_seconds: float,
     execution_noise: float = 0.0,
+    table_masks: bool = False,
 ) -> dict[str, Any]:
     """Run the expert once with recording; on success write the episode to `staged`. Returns a summary.
 
     With `execution_noise` [rad, std] the arm executes perturbed targets during transfer and approach while the
-    recorded actions stay the expert's (`ExecutionNoise`)."""
+    recorded actions stay the expert's (`ExecutionNoise`); with `table_masks` where each camera sees the table
+    top is recorded too."""
     _init_worker()
     from sim_robot.emulator import Emulator
     from sim_robot.expert import Expert
@@ -200,6 +202,7 @@ def record_attempt(
             # so this is the kept rollout; the state check proves it.
             em.reset(attempt.seed)
             heads, wrists, masks = [], [], []
+            tables: dict[str, list[np.ndarray]] = {"head": [], "wrist": []}
             for t, a in enumerate(executed):
                 if not np.array_equal(em.state(), states[t]):
                     raise RuntimeError(f"scene {scene_id!r} attempt {attempt.index}: replay diverged at step {t}; "
@@ -208,6 +211,8 @@ def record_attempt(
                 heads.append(em.render("head"))
                 wrists.append(em.render("wrist"))
                 masks.append(em.object_mask(attempt.target, "head"))
+                for camera in tables if table_masks else ():
+                    tables[camera].append(em.table_mask(camera))
                 em.step(a)
             data = EpisodeData(
                 head=np.stack(heads), wrist=np.stack(wrists), state=np.stack(states), action=np.stack(actions),
@@ -215,6 +220,7 @@ def record_attempt(
                 target=attempt.target, success=True,
                 extra={"attempt": attempt.index, "seed": attempt.seed, "grasp": expert.plan.kind,
                        "strategy": asdict(expert.strategy)},  # which of the expert's grasps its look-ahead took
+                **({f"{c}_table": np.stack(m) for c, m in tables.items()} if table_masks else {}),
             )
             if data.camera_sizes != sizes:
                 raise RuntimeError(f"scene {scene_id!r}: rendered {data.camera_sizes}, asked for {sizes} "
@@ -226,8 +232,9 @@ def record_attempt(
 
 
 def _record_job(job: tuple) -> dict[str, Any]:
-    attempt, resolution, staged, hold_seconds, execution_noise = job
-    return record_attempt(attempt, resolution, staged, hold_seconds=hold_seconds, execution_noise=execution_noise)
+    attempt, resolution, staged, hold_seconds, execution_noise, table_masks = job
+    return record_attempt(attempt, resolution, staged, hold_seconds=hold_seconds, execution_noise=execution_noise,
+                          table_masks=table_masks)
 
 
 # ------------------------------------------------------------------------------------------------ collecting
@@ -243,11 +250,13 @@ def collect(
     scenes: Sequence[Any] | None = None,
     hold_seconds: float | None = None,
     execution_noise: float = 0.0,
+    table_masks: bool = False,
 ) -> CollectReport:
     """Record until the dataset at `out_dir` holds `episodes` successful demonstrations.
 
     `split` names a split of `sim_robot.splits` (or pass `scenes`, a list cycled through). Rerunning with the
-    same arguments resumes; a larger `episodes` extends the dataset with the same sequence.
+    same arguments resumes; a larger `episodes` extends the dataset with the same sequence. `table_masks` also
+    records where each camera sees the table top (`head_table`, `wrist_table`).
     """
     from sim_robot.success import HOLD_SECONDS
 
@@ -264,6 +273,8 @@ def collect(
                   "resolution": list(resolution)}
     if execution_noise:  # only when used, so datasets recorded before the option existed stay resumable
         collection["execution_noise"] = float(execution_noise)
+    if table_masks:
+        collection["table_masks"] = True
     t0 = time.perf_counter()
     writer = DatasetWriter(out_dir, camera_sizes={"head": resolution, "wrist": resolution}, collection=collection)
     try:
@@ -292,7 +303,7 @@ def collect(
                                        f"last: {result['scene_id']}: {result['reason']}")
 
         def job(k: int) -> tuple:
-            return (source.attempt(k), resolution, str(writer.staging_dir()), hold, execution_noise)
+            return (source.attempt(k), resolution, str(writer.staging_dir()), hold, execution_noise, table_masks)
 
         if workers == 1:
             while len(writer.episodes) < episodes:

@@ -17,7 +17,7 @@ def _collect(args: argparse.Namespace) -> int:
     try:
         report = collect(args.out, args.episodes, split=args.split, seed=args.seed, workers=args.workers,
                          resolution=parse_resolution(args.resolution), progress=not args.quiet,
-                         execution_noise=args.execution_noise)
+                         execution_noise=args.execution_noise, table_masks=args.table_masks)
     except (DatasetError, ValueError) as exc:
         # e.g. resuming a dataset recorded with other arguments: a usage error, not a crash.
         raise InvalidArgument(str(exc)) from exc
@@ -87,6 +87,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="std [rad] of correlated offsets added to the executed arm targets during transfer and "
                         "approach while the expert's own targets are recorded: demonstrations of recovery "
                         "(sim_robot.recorder.ExecutionNoise; 0: off)")
+    p.add_argument("--table-masks", dest="table_masks", action="store_true",
+                   help="also record where each camera sees the table top (head_table, wrist_table), for "
+                        "table-cover augmentation in training")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_collect)
 

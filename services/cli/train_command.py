@@ -75,6 +75,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="run this many steps now, checkpoint and exit (resume later); 0: to --steps")
     p.add_argument("--init-from", dest="init_from", default=d.init_from,
                    help="start from this checkpoint's weights and normalisation (fine-tuning), e.g. the shipped one")
+    p.add_argument("--episodes", type=int, default=d.episodes,
+                   help="train on the dataset's first N episodes (0: all), e.g. those an earlier run was trained on")
+    p.add_argument("--table-covers", dest="table_covers", type=float, default=d.table_covers,
+                   help="share of the jittered feature variants that show another table cover, laid on the table "
+                        "top recorded by `collect --table-masks` (0: off; services/controller/table_covers.py)")
     p.add_argument("--overrides", default="", help='JSON of preset fields to change, e.g. \'{"horizon": 32}\'')
     p.set_defaults(func=_train)
 

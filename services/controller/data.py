@@ -20,9 +20,9 @@ from sim_robot.dataset import Dataset, DatasetError
 from .normalizer import Normalizer
 
 
-def open_dataset(path: str | Path) -> Dataset:
+def open_dataset(path: str | Path, limit: int | None = None) -> Dataset:
     try:
-        return Dataset(path)
+        return Dataset(path, limit)
     except DatasetError as exc:
         raise InvalidArgument(str(exc)) from None
 

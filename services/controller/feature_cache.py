@@ -1,9 +1,13 @@
-"""Frozen-encoder features of a dataset, computed once and memory-mapped for every epoch after.
+"""Encoder inputs of a dataset, computed once and memory-mapped for every epoch after.
 
 Layout: `<cache>/<encoder>@<input px>/<dataset recipe>/<episode key>-<steps>.<camera>.v<k>.npy` holds float16 tokens
-[T, L, D] of variant k — k = 0 the frames as recorded, k ≥ 1 with the paper's colour jitter (seeded per
-episode, camera and k), so augmentation survives caching — and `<episode key>.mask<px>.npy` the target masks
-resized to the encoder input, area-averaged to uint8 0..255. The recipe is a hash of how the dataset was made
+[T, L, D] of a frozen encoder's variant k — k = 0 the frames as recorded, k ≥ 1 with the paper's colour jitter
+(seeded per episode, camera and k), so augmentation survives caching; `pixels@<px>/<recipe>/<episode key>-<steps>.
+<camera>.px.npy` the frames of a camera whose encoder trains, resized to its input as uint8 [T, 3, S, S] (jittered
+afresh at every draw: reading and resizing recorded frames cost ~6× the encoder's own step); and
+`<episode key>.mask<px>.npy` the target masks resized to the encoder input, area-averaged to uint8 0..255. With
+table covers (`table_covers.TableCovers`) a share of the jittered token variants shows another table cover first;
+their directory is `<encoder>@<px>+covers<share>`. The recipe is a hash of how the dataset was made
 (its collection settings and camera sizes), not of its episode list, so a dataset that grows keeps its cache. Files are written to a temporary name and
 renamed, so an interrupted build resumes where it stopped and never leaves a partial file under a final name.
 Plain .npy arrays (`allow_pickle=False`), never pickles.
@@ -25,6 +29,7 @@ from sim_robot.dataset import Dataset
 from .augment import ColorJitter
 from .data import recipe_fingerprint
 from .policy import mask_pixels
+from .table_covers import TableCovers
 
 CAMERAS = ("head", "wrist")
 
@@ -36,8 +41,10 @@ def _save_atomic(path: Path, array: np.ndarray) -> None:
 
 
 class FeatureCache:
+    """`encoders`: each camera's encoder; a frozen one has its tokens cached, a trainable one its input pixels."""
+
     def __init__(self, root: str | Path, dataset: Dataset, encoders: dict[str, Encoder], variants: int = 1,
-                 jitter: ColorJitter | None = None, seed: int = 0) -> None:
+                 jitter: ColorJitter | None = None, seed: int = 0, covers: TableCovers | None = None) -> None:
         if variants < 1:
             raise ValueError(f"variants must be ≥ 1 (variant 0 is the un-augmented frames), got {variants}")
         self.dataset, self.encoders, self.variants = dataset, encoders, variants
@@ -45,12 +52,28 @@ class FeatureCache:
         self.seed = seed
         self.input_size = encoders["head"].spec.input_size
         self.fingerprint = recipe_fingerprint(dataset)
-        self.dirs = {cam: Path(root) / f"{enc.spec.encoder_id.replace('/', '_').replace(':', '_')}"
-                     f"@{enc.spec.input_size}" / self.fingerprint for cam, enc in encoders.items()}
+        self.pixel_cameras = tuple(cam for cam in CAMERAS if encoders[cam].spec.trainable)
+        if covers is not None and self.pixel_cameras:
+            raise ValueError(f"table covers are laid on cached token variants; the {', '.join(self.pixel_cameras)} "
+                             "encoder trains (its frames are jittered per draw, not cached in variants)")
+        self.covers = covers
+        tag = "" if covers is None else f"+covers{covers.share:g}"
+        self.dirs = {cam: Path(root) / (f"pixels@{enc.spec.input_size}" if cam in self.pixel_cameras else
+                                        f"{enc.spec.encoder_id.replace('/', '_').replace(':', '_')}"
+                                        f"@{enc.spec.input_size}{tag}") / self.fingerprint
+                     for cam, enc in encoders.items()}
         self.mask_dir = Path(root) / f"masks@{self.input_size}" / self.fingerprint
 
     def token_path(self, episode: int, camera: str, variant: int) -> Path:
         return self.dirs[camera] / f"{self._stem(episode)}.{camera}.v{variant}.npy"
+
+    def pixel_path(self, episode: int, camera: str) -> Path:
+        return self.dirs[camera] / f"{self._stem(episode)}.{camera}.px.npy"
+
+    def _camera_paths(self, episode: int, camera: str) -> list[Path]:
+        if camera in self.pixel_cameras:
+            return [self.pixel_path(episode, camera)]
+        return [self.token_path(episode, camera, k) for k in range(self.variants)]
 
     def mask_path(self, episode: int) -> Path:
         return self.mask_dir / f"{self._stem(episode)}.mask{self.input_size}.npy"
@@ -67,8 +90,7 @@ class FeatureCache:
             self._build_episode(i, batch)
 
     def _complete(self, episode: int) -> bool:
-        files = [self.mask_path(episode)] + [self.token_path(episode, c, k) for c in CAMERAS
-                                             for k in range(self.variants)]
+        files = [self.mask_path(episode)] + [f for c in CAMERAS for f in self._camera_paths(episode, c)]
         return all(f.is_file() for f in files)
 
     @torch.inference_mode()
@@ -79,6 +101,12 @@ class FeatureCache:
             _save_atomic(self.mask_path(episode), (masks * 255).round().to(torch.uint8).numpy())
         for camera in CAMERAS:
             frames = np.asarray(getattr(ep, camera)[...])
+            if camera in self.pixel_cameras:
+                path = self.pixel_path(episode, camera)
+                if not path.is_file():
+                    pixels = to_pixels(frames, self.input_size)
+                    _save_atomic(path, (pixels * 255).round().to(torch.uint8).numpy())
+                continue
             encoder = self.encoders[camera]
             for k in range(self.variants):
                 path = self.token_path(episode, camera, k)
@@ -86,9 +114,13 @@ class FeatureCache:
                     continue
                 generator = torch.Generator().manual_seed(self.seed * 1_000_003 + episode * 101 + k * 7
                                                           + CAMERAS.index(camera))
+                shown = frames
+                rng = np.random.default_rng([self.seed, episode, k])  # both cameras: the same cover
+                if k and self.covers is not None and rng.uniform() < self.covers.share:
+                    shown = self.covers(frames, np.asarray(getattr(ep, f"{camera}_table")[...]), rng)
                 out = []
                 for s in range(0, len(frames), batch):
-                    pixels = to_pixels(frames[s:s + batch], self.input_size)
+                    pixels = to_pixels(shown[s:s + batch], self.input_size)
                     if k:
                         pixels = self.jitter(pixels, generator)
                     out.append(encoder(pixels).to(torch.float16).numpy())
@@ -96,22 +128,25 @@ class FeatureCache:
 
     def open(self, episodes: list[int]) -> "CachedFeatures":
         return CachedFeatures(
-            tokens={cam: [[np.load(self.token_path(i, cam, k), mmap_mode="r", allow_pickle=False)
-                           for k in range(self.variants)] for i in episodes] for cam in CAMERAS},
-            masks=[np.load(self.mask_path(i), mmap_mode="r", allow_pickle=False) for i in episodes])
+            tokens={cam: [[np.load(f, mmap_mode="r", allow_pickle=False) for f in self._camera_paths(i, cam)]
+                          for i in episodes] for cam in CAMERAS},
+            masks=[np.load(self.mask_path(i), mmap_mode="r", allow_pickle=False) for i in episodes],
+            pixel_cameras=self.pixel_cameras, variants=self.variants)
 
 
 class CachedFeatures:
     """Memory-mapped cache of a list of episodes; indexed by position in that list."""
 
-    def __init__(self, tokens: dict[str, list[list[np.ndarray]]], masks: list[np.ndarray]) -> None:
-        self.tokens, self.masks = tokens, masks
-
-    @property
-    def variants(self) -> int:
-        return len(self.tokens["head"][0])
+    def __init__(self, tokens: dict[str, list[list[np.ndarray]]], masks: list[np.ndarray],
+                 pixel_cameras: tuple[str, ...] = (), variants: int = 1) -> None:
+        self.tokens, self.masks, self.pixel_cameras, self.variants = tokens, masks, pixel_cameras, variants
 
     def gather(self, camera: str, positions: np.ndarray, steps: np.ndarray, variants: np.ndarray) -> torch.Tensor:
+        """Frozen cameras: float16 tokens [B, L, D] of the given variants; pixel cameras: float [B, 3, S, S] in
+        0..1 (the variants do not apply)."""
+        if camera in self.pixel_cameras:
+            px = np.stack([self.tokens[camera][p][0][t] for p, t in zip(positions, steps)])
+            return torch.from_numpy(px).float().div_(255.0)
         return torch.from_numpy(np.stack([self.tokens[camera][p][v][t]
                                           for p, t, v in zip(positions, steps, variants)]))
 

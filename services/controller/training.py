@@ -4,8 +4,8 @@ AdamW (lr 1e-4, wd 1e-4, betas 0.95/0.999), cosine schedule with linear warm-up,
 gradient clipping, optional EMA, validation loss on held-out episodes, checkpoints every N steps (resume
 continues from the last one exactly: batches and noise of step s are drawn from generators seeded by
 (seed, s, rank), so no RNG state needs saving), and multi-process DDP under `torchrun` (gloo on CPU, NCCL on
-GPUs), each rank drawing its own batches. Frozen encoders' features come from the feature cache; trainable
-encoders see jittered frames read from the dataset.
+GPUs), each rank drawing its own batches. Every batch comes from the feature cache: frozen encoders' tokens,
+and for trainable encoders their resized frames, colour-jittered at each draw.
 """
 
 from __future__ import annotations
@@ -22,7 +22,6 @@ from typing import Any
 import numpy as np
 import torch
 import torch.distributed as dist
-import torch.nn.functional as F
 from diffusers.optimization import get_cosine_schedule_with_warmup
 from diffusers.training_utils import compute_snr
 from tqdm import tqdm
@@ -35,9 +34,10 @@ from .data import LowDim, action_windows, fingerprint, open_dataset, split_episo
 from .diffusion import immiscible_noise, make_scheduler
 from .feature_cache import FeatureCache
 from .model import ControllerModel
-from .policy import build_model, mask_pixels
+from .policy import build_model
 from .presets import ControllerConfig, preset
-from services.features.encoders import Encoder, build_encoder, to_pixels
+from .table_covers import TableCovers
+from services.features.encoders import Encoder, build_encoder
 
 log = logging.getLogger("dexgrasp.train")
 LAST = "last"  # checkpoint with training state, replaced every `checkpoint_every` steps
@@ -76,6 +76,8 @@ class TrainOptions:
     stop_after: int = 0  # stop (with a checkpoint) after this many steps of this invocation; 0: run to `steps`
     overrides: str = ""  # JSON object of ControllerConfig fields to override (e.g. '{"horizon": 32}')
     init_from: str = ""  # checkpoint whose weights and normalizer the run starts from (fine-tuning)
+    episodes: int = 0  # train on the dataset's first N episodes (0: all), e.g. the part an earlier run had
+    table_covers: float = 0.0  # share of the jittered cache variants laid with another table cover (0: off)
 
 
 # --------------------------------------------------------------------------------------------- processes
@@ -111,17 +113,15 @@ def _all_mean(value: float, proc: Process) -> float:
 
 # ------------------------------------------------------------------------------------------------ batches
 class BatchSource:
-    """Draws training/validation batches: cached frozen features, or raw frames for trainable encoders."""
+    """Draws training/validation batches from the cache: frozen encoders' tokens, trainable encoders' pixels
+    (colour-jittered here when augmenting)."""
 
-    def __init__(self, model: ControllerModel, dataset, episodes: list[int], low: LowDim,
-                 cache: FeatureCache | None, frozen: dict[str, Encoder]) -> None:
-        self.model, self.dataset, self.episodes, self.low = model, dataset, episodes, low
+    def __init__(self, model: ControllerModel, episodes: list[int], low: LowDim, cache: FeatureCache) -> None:
+        self.model, self.episodes, self.low = model, episodes, low
         self.index = low.index()
         self.windows = [action_windows(a, model.config.horizon) for a in low.actions]
-        self.cached = cache.open(episodes) if cache is not None else None
-        self.frozen = frozen
+        self.cached = cache.open(episodes)
         self.jitter = ColorJitter()
-        self.size = model.head_spec.input_size
 
     def __len__(self) -> int:
         return len(self.index)
@@ -131,37 +131,24 @@ class BatchSource:
         pos, steps = rows[:, 0], rows[:, 1]
         out = {"state": torch.from_numpy(np.stack([self.low.states[p][t] for p, t in zip(pos, steps)])),
                "actions": torch.from_numpy(np.stack([self.windows[p][t] for p, t in zip(pos, steps)]))}
-        if self.cached is not None:
-            variants = (rng.integers(0, self.cached.variants, count) if augment
-                        else np.zeros(count, dtype=np.int64))
-            for cam in ("head", "wrist"):
-                out[cam] = self.cached.gather(cam, pos, steps, variants).float()
-            out["mask"] = self.cached.gather_masks(pos, steps)
-            return out
-        generator = torch.Generator().manual_seed(int(rng.integers(1 << 31)))
-        frames = {cam: [] for cam in ("head", "wrist", "mask")}
-        for p, t in zip(pos, steps):
-            step = self.dataset.step(self.episodes[p], int(t))
-            for cam in frames:
-                frames[cam].append(step[cam])
+        variants = (rng.integers(0, self.cached.variants, count) if augment
+                    else np.zeros(count, dtype=np.int64))
+        jitter = augment and bool(self.cached.pixel_cameras)
+        # Drawn only when used, so frozen-encoder runs draw exactly the batches they always did.
+        generator = torch.Generator().manual_seed(int(rng.integers(1 << 31))) if jitter else None
         for cam in ("head", "wrist"):
-            pixels = to_pixels(np.stack(frames[cam]), self.size)
-            if augment:
-                pixels = self.jitter(pixels, generator)
-            out[cam] = pixels
-        out["mask"] = mask_pixels(np.stack(frames["mask"]), self.size)
+            x = self.cached.gather(cam, pos, steps, variants).float()
+            if jitter and cam in self.cached.pixel_cameras:
+                x = self.jitter(x, generator)
+            out[cam] = x
+        out["mask"] = self.cached.gather_masks(pos, steps)
         return out
 
 
-def _tokens(model: ControllerModel, frozen: dict[str, Encoder], camera: str, x: torch.Tensor,
-            cached: bool) -> torch.Tensor:
-    if cached:
-        return x
+def _tokens(model: ControllerModel, camera: str, x: torch.Tensor) -> torch.Tensor:
+    """The cache holds frozen encoders' tokens already; trainable encoders encode their pixels here."""
     trainable = model.head_encoder if camera == "head" else model.wrist_encoder
-    if trainable is not None:
-        return trainable(x)
-    with torch.no_grad():
-        return frozen[camera](x)
+    return x if trainable is None else trainable(x)
 
 
 LOSS_WEIGHTINGS = ("uniform", "truncated-snr")
@@ -188,14 +175,14 @@ def timestep_weights(scheduler, weighting: str, cap: float) -> torch.Tensor:
     return w / w.mean()
 
 
-def diffusion_loss(model: ControllerModel, frozen: dict[str, Encoder], batch: dict[str, torch.Tensor],
-                   normalizer, scheduler, generator: torch.Generator, immiscible: bool, cached: bool,
-                   device: torch.device, weights: torch.Tensor | None = None) -> torch.Tensor:
+def diffusion_loss(model: ControllerModel, batch: dict[str, torch.Tensor], normalizer, scheduler,
+                   generator: torch.Generator, immiscible: bool, device: torch.device,
+                   weights: torch.Tensor | None = None) -> torch.Tensor:
     b = {k: v.to(device) for k, v in batch.items()}
     x0 = normalizer.encode_actions(b["actions"], b["state"])
     state = normalizer.state.normalise(b["state"])
-    head = _tokens(model, frozen, "head", b["head"], cached)
-    wrist = _tokens(model, frozen, "wrist", b["wrist"], cached)
+    head = _tokens(model, "head", b["head"])
+    wrist = _tokens(model, "wrist", b["wrist"])
     observation = model.observation(head, wrist, b["mask"], state)
     noise = torch.randn(x0.shape, generator=generator).to(device)
     if immiscible:
@@ -242,7 +229,7 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         torch.set_num_threads(opts.threads)
     out = Path(opts.out)
     config = _config(opts)
-    dataset = open_dataset(opts.data)
+    dataset = open_dataset(opts.data, opts.episodes or None)
     train_eps, val_eps = split_episodes(len(dataset), opts.val_fraction, opts.seed)
     low = LowDim.load(dataset, train_eps)
     torch.manual_seed(opts.seed)
@@ -254,23 +241,25 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     if precision not in ("bf16", "fp32"):
         raise InvalidArgument(f"precision {opts.precision!r}: use bf16, fp32 or auto")
 
-    frozen: dict[str, Encoder] = {}
+    encoders: dict[str, Encoder] = {}
     for cam, spec in (("head", model.head_spec), ("wrist", model.wrist_spec)):
-        if not spec.trainable:
-            same = next((e for e in frozen.values() if e.spec == spec), None)
-            frozen[cam] = same or build_encoder(spec.encoder_id, input_size=spec.input_size, device=proc.device)
-    cached = len(frozen) == 2
-    cache = None
-    if cached:
-        cache = FeatureCache(opts.cache_dir or out / "feature_cache", dataset,
-                             {c: e.to("cpu") for c, e in frozen.items()}, variants=opts.aug_variants, seed=opts.seed)
-        if proc.main:
-            cache.build(train_eps + val_eps, progress=opts.progress)
-        if proc.world > 1:
-            dist.barrier()
-    source = BatchSource(model, dataset, train_eps, low, cache, frozen)
-    val_source = (BatchSource(model, dataset, val_eps, LowDim.load(dataset, val_eps), cache, frozen)
-                  if val_eps else None)
+        trainable = model.head_encoder if cam == "head" else model.wrist_encoder
+        same = next((e for e in encoders.values() if e.spec == spec and not spec.trainable), None)
+        encoders[cam] = trainable or same or build_encoder(spec.encoder_id, input_size=spec.input_size)
+    covers = TableCovers(share=opts.table_covers) if opts.table_covers else None
+    if covers is not None and opts.aug_variants < 2:
+        raise InvalidArgument("--table-covers lays covers on the augmented cache variants: give --aug-variants ≥ 2")
+    try:
+        cache = FeatureCache(opts.cache_dir or out / "feature_cache", dataset, encoders,
+                             variants=opts.aug_variants, seed=opts.seed, covers=covers)
+    except ValueError as exc:
+        raise InvalidArgument(str(exc)) from None
+    if proc.main:
+        cache.build(train_eps + val_eps, progress=opts.progress)
+    if proc.world > 1:
+        dist.barrier()
+    source = BatchSource(model, train_eps, low, cache)
+    val_source = BatchSource(model, val_eps, LowDim.load(dataset, val_eps), cache) if val_eps else None
 
     params = [p for p in model.parameters() if p.requires_grad]
     optimizer = torch.optim.AdamW(params, lr=opts.lr, weight_decay=opts.weight_decay, betas=(opts.beta1, opts.beta2))
@@ -286,8 +275,8 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         if proc.main:
             log.info(f"resuming {out / LAST} at step {start}")
     loss_weights = timestep_weights(scheduler, opts.loss_weighting, opts.loss_weight_cap)
-    loss_module: torch.nn.Module = LossModule(model, frozen, normalizer, scheduler, opts.immiscible, cached,
-                                              proc.device, loss_weights)
+    loss_module: torch.nn.Module = LossModule(model, normalizer, scheduler, opts.immiscible, proc.device,
+                                              loss_weights)
     if proc.world > 1:
         loss_module = torch.nn.parallel.DistributedDataParallel(loss_module)
 
@@ -345,8 +334,8 @@ def train(opts: TrainOptions) -> dict[str, Any]:
                       "samples_per_s": rate, "epoch": done * opts.batch_size * proc.world / len(source)}
             bar.set_postfix(loss=f"{loss:.4f}", sps=f"{rate:.1f}")
         if val_source is not None and (done % opts.val_every == 0 or done == opts.steps):
-            record.update(step=done, val_loss=_all_mean(validation_loss(model, frozen, val_source, normalizer,
-                                                                        scheduler, opts, cached, proc), proc))
+            record.update(step=done, val_loss=_all_mean(validation_loss(model, val_source, normalizer, scheduler,
+                                                                        opts, proc), proc))
             model.train()
         if record and log_file is not None:
             log_file.write(json.dumps(record) + "\n")
@@ -368,21 +357,20 @@ def train(opts: TrainOptions) -> dict[str, Any]:
 class LossModule(torch.nn.Module):
     """The training loss as a module's forward, so that DDP (which hooks forward) can wrap it."""
 
-    def __init__(self, model: ControllerModel, frozen: dict[str, Encoder], normalizer, scheduler, immiscible: bool,
-                 cached: bool, device: torch.device, weights: torch.Tensor) -> None:
+    def __init__(self, model: ControllerModel, normalizer, scheduler, immiscible: bool, device: torch.device,
+                 weights: torch.Tensor) -> None:
         super().__init__()
-        self.model = model
-        self.frozen, self.normalizer, self.scheduler = frozen, normalizer, scheduler
-        self.immiscible, self.cached, self.device, self.weights = immiscible, cached, device, weights
+        self.model, self.normalizer, self.scheduler = model, normalizer, scheduler
+        self.immiscible, self.device, self.weights = immiscible, device, weights
 
     def forward(self, batch: dict[str, torch.Tensor], generator: torch.Generator) -> torch.Tensor:
-        return diffusion_loss(self.model, self.frozen, batch, self.normalizer, self.scheduler, generator,
-                              self.immiscible, self.cached, self.device, self.weights)
+        return diffusion_loss(self.model, batch, self.normalizer, self.scheduler, generator, self.immiscible,
+                              self.device, self.weights)
 
 
 @torch.no_grad()
-def validation_loss(model: ControllerModel, frozen, source: BatchSource, normalizer, scheduler,
-                    opts: TrainOptions, cached: bool, proc: Process) -> float:
+def validation_loss(model: ControllerModel, source: BatchSource, normalizer, scheduler, opts: TrainOptions,
+                    proc: Process) -> float:
     """Mean loss on held-out episodes with fixed samples, noise and timesteps, so values are comparable: the
     plain ε-MSE whatever the training weighting."""
     model.eval()
@@ -392,8 +380,8 @@ def validation_loss(model: ControllerModel, frozen, source: BatchSource, normali
     while count < opts.val_samples:
         n = min(opts.batch_size, opts.val_samples - count)
         batch = source.draw(rng, n, augment=False)
-        total += float(diffusion_loss(model, frozen, batch, normalizer, scheduler, generator, opts.immiscible,
-                                      cached, proc.device)) * n
+        total += float(diffusion_loss(model, batch, normalizer, scheduler, generator, opts.immiscible,
+                                      proc.device)) * n
         count += n
     return total / count
 

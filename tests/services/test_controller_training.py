@@ -18,8 +18,9 @@ from services.controller.data import action_windows, split_episodes
 from services.controller.feature_cache import FeatureCache
 from services.controller.importers import import_paper_zarr
 from services.controller.policy import DiffusionPolicy, PolicyBatch
+from services.controller.table_covers import TableCovers, random_cover
 from services.controller.training import FINAL, LAST, LOG_FILE, TrainOptions, export, train
-from services.features.encoders import PATCH_DESCRIPTORS, build_encoder, to_pixels
+from services.features.encoders import CONV_SMALL, PATCH_DESCRIPTORS, build_encoder, to_pixels
 from sim_robot.dataset import Dataset
 
 REPO = Path(__file__).resolve().parents[2]
@@ -160,6 +161,78 @@ def test_frozen_features_are_computed_once_and_match_the_encoder(tiny_dataset, t
     assert torch.allclose(cached.float(), want, atol=1e-2)
     jittered = cache.open([1]).gather("head", np.array([0]), np.array([5]), np.array([1]))
     assert not torch.allclose(jittered.float(), cached.float(), atol=1e-2)
+
+
+def test_a_trainable_encoder_trains_from_cached_pixels(tiny_dataset, tmp_path):
+    summary = train(options(tiny_dataset, tmp_path / "run", preset="cpu-trainable", steps=6, val_every=6,
+                            checkpoint_every=6))
+    assert summary["steps"] == 6
+    dataset = Dataset(tiny_dataset)
+    encoder = build_encoder(CONV_SMALL)
+    cache = FeatureCache(tmp_path / "run" / "feature_cache", dataset, {"head": encoder, "wrist": encoder})
+    cached = np.load(cache.pixel_path(1, "wrist"))
+    assert cached.dtype == np.uint8 and cached.shape == (dataset.episodes[1].steps, 3, 112, 112)
+    want = to_pixels(np.asarray(dataset.episode(1).wrist[...]), 112)
+    assert (torch.from_numpy(cached).float() / 255 - want).abs().max() <= 0.5 / 255 + 1e-6
+    drawn = cache.open([1]).gather("wrist", np.array([0]), np.array([3]), np.array([0]))
+    assert torch.allclose(drawn, want[3:4], atol=1 / 255)
+    # The encoder learnt: its weights left their random initialisation.
+    from services.controller.policy import build_model
+    from services.controller.presets import preset
+
+    torch.manual_seed(42)
+    init = build_model(preset("cpu-trainable", **json.loads(TINY))).state_dict()
+    trained = load_file(str(tmp_path / "run" / FINAL / "model.safetensors"))
+    conv = [k for k in trained if k.startswith("head_encoder.") and k.endswith("weight")]
+    assert conv and all(not torch.allclose(init[k], trained[k]) for k in conv)
+
+
+def test_training_can_take_the_first_episodes_of_a_grown_dataset(tiny_dataset, tmp_path):
+    assert len(Dataset(tiny_dataset, limit=3)) == 3 and len(Dataset(tiny_dataset)) == 4
+    train(options(tiny_dataset, tmp_path / "run", steps=2, episodes=3, val_fraction=0.0))
+    meta = json.loads((tmp_path / "run" / FINAL / "config.json").read_text())
+    assert meta["dataset"]["episodes"] == 3
+
+
+def test_table_covers_change_only_the_table_and_keep_its_shading():
+    rng = np.random.default_rng(0)
+    frames = np.full((2, 24, 32, 3), 237, np.uint8)
+    frames[:, :, 16:] = 118  # the right half of the table lies in shadow
+    frames[:, 4:8, 4:8] = (200, 40, 40)  # an object
+    table = np.ones((2, 24, 32), bool)
+    table[:, 4:8, 4:8] = False
+    covered = TableCovers(share=1.0, whole=1.0)(frames, table, rng)
+    assert np.array_equal(covered[:, 4:8, 4:8], frames[:, 4:8, 4:8]) and np.array_equal(covered[0], covered[1])
+    assert not np.array_equal(covered[table], frames[table])
+    # Shadow stays shadow: a cover shows at about half its lit brightness where the white table was half as bright.
+    lit, shaded = covered[0, 12:, :16].astype(float).mean(), covered[0, 12:, 16:].astype(float).mean()
+    assert shaded < 0.75 * lit or lit < 20
+    for seed in range(20):  # every family, in random colours, is a valid image; most are not plain
+        cover = random_cover(np.random.default_rng(seed), 24, 32)
+        assert cover.shape == (3, 24, 32) and 0 <= cover.min() and cover.max() <= 1
+
+
+def test_cached_variants_show_table_covers_when_asked(tmp_path, make_tiny_dataset):
+    data = make_tiny_dataset("data", episodes=2, table_masks=True)
+    dataset = Dataset(data)
+    encoder = build_encoder(PATCH_DESCRIPTORS)
+    plain = FeatureCache(tmp_path / "cache", dataset, {"head": encoder, "wrist": encoder}, variants=3)
+    covered = FeatureCache(tmp_path / "cache", dataset, {"head": encoder, "wrist": encoder}, variants=3,
+                           covers=TableCovers(share=1.0))
+    for cache in (plain, covered):
+        cache.build([0, 1], progress=False)
+    assert "+covers1" in str(covered.token_path(0, "head", 1)) and plain.dirs["head"] != covered.dirs["head"]
+
+    def tokens(cache, variant):
+        return cache.open([1]).gather("head", np.array([0]), np.array([5]), np.array([variant]))
+
+    assert torch.equal(tokens(plain, 0), tokens(covered, 0))  # the clean variant stays the recording
+    assert not torch.allclose(tokens(plain, 1).float(), tokens(covered, 1).float(), atol=1e-2)
+    with pytest.raises(Exception, match="no head_table"):
+        FeatureCache(tmp_path / "cache2", Dataset(make_tiny_dataset("plain", episodes=1)),
+                     {"head": encoder, "wrist": encoder}, variants=2, covers=TableCovers()).build([0], progress=False)
+    with pytest.raises(Exception, match="give --aug-variants"):
+        train(options(data, tmp_path / "run", table_covers=0.5, aug_variants=1))
 
 
 def test_paper_zarr_layout_imports_into_a_dataset(tmp_path):

@@ -119,6 +119,23 @@ def test_execution_noise_perturbs_the_arm_not_the_record(tmp_path, two):
     assert np.allclose(n_action[:steps], c_action[:steps], atol=1e-6)
 
 
+def test_table_masks_are_recorded_on_request(tmp_path, two):
+    _collect(tmp_path / "tables", 1, table_masks=True)
+    tables, plain = Dataset(tmp_path / "tables"), Dataset(two[0])
+    assert tables.collection["table_masks"] is True and "table_masks" not in plain.collection
+    ep = tables.episode(0)
+    assert ep.has_table_masks and not plain.episode(0).has_table_masks
+    head_table, wrist_table, target = np.asarray(ep.head_table), np.asarray(ep.wrist_table), np.asarray(ep.mask)
+    assert head_table.shape == target.shape and wrist_table.shape == np.asarray(ep.wrist).shape[:3]
+    # The head camera looks down on the table, which fills much of its view around the object, never under it.
+    assert 0.2 < head_table[0].mean() < 0.95 and not (head_table & target).any()
+    # The white table top is bright in the image where its mask is set.
+    assert np.asarray(ep.head[0])[head_table[0]].mean() > 150
+    assert set(ep.step(3)) >= {"head_table", "wrist_table"} and "head_table" not in plain.episode(0).step(3)
+    with pytest.raises(DatasetError, match="no head_table"):
+        plain.episode(0).head_table
+
+
 def test_execution_noise_is_correlated_bounded_and_arm_only():
     noise = recorder.ExecutionNoise(0.02, seed=3)
     a = np.zeros(13)
