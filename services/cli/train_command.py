@@ -80,6 +80,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--table-covers", dest="table_covers", type=float, default=d.table_covers,
                    help="share of the jittered feature variants that show another table cover, laid on the table "
                         "top recorded by `collect --table-masks` (0: off; services/controller/table_covers.py)")
+    p.add_argument("--light-jitter", dest="light_jitter", type=float, default=d.light_jitter,
+                   help="share of the jittered feature variants shown under another random light, one per "
+                        "episode (0: off; services/controller/augment.py)")
     p.add_argument("--overrides", default="", help='JSON of preset fields to change, e.g. \'{"horizon": 32}\'')
     p.set_defaults(func=_train)
 

@@ -1,14 +1,17 @@
-"""Colour jitter (the paper's domain randomisation) on float RGB pixels [N, 3, S, S] in 0..1, without torchvision.
+"""Image augmentation on float RGB pixels [N, 3, S, S] in 0..1, without torchvision.
 
-Per image: brightness and contrast scale, saturation blend with grey, and a hue rotation about the grey axis
-(a rotation in the YIQ chroma plane, which is linear and so costs one 3×3 matrix per image).
+`ColorJitter` (the paper's domain randomisation), per image: brightness and contrast scale, saturation blend with
+grey, and a hue rotation about the grey axis (a rotation in the YIQ chroma plane, which is linear and so costs one
+3×3 matrix per image). `LightJitter`, per episode: one random illumination laid on all its frames.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
+import torch.nn.functional as F
 
 _RGB_TO_YIQ = torch.tensor([[0.299, 0.587, 0.114], [0.596, -0.274, -0.322], [0.211, -0.523, 0.312]])
 _YIQ_TO_RGB = torch.linalg.inv(_RGB_TO_YIQ)
@@ -40,3 +43,28 @@ class ColorJitter:
         matrix = (_YIQ_TO_RGB @ rot @ _RGB_TO_YIQ).to(x)
         x = torch.einsum("nij,njhw->nihw", matrix, x)
         return x.clamp(0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class LightJitter:
+    """A random illumination: an overall gain, a colour cast and a smooth spatial field (light falling from one
+    side, a pool of light, a dim corner), multiplied onto the pixels. Drawn once per episode, so an episode keeps
+    its light, as a room does; the kinds of change an unseen light makes, not any of the evaluation's presets
+    (`sim_robot.lighting`). `share`: the part of the augmented feature-cache variants that get one."""
+
+    share: float = 0.5
+    gain: tuple[float, float] = (0.35, 1.15)
+    cast: float = 0.25  # per-channel gain in [1 - cast, 1 + cast]
+    spread: float = 0.5  # the field's values lie in [1 - spread, 1 + spread] before the gain
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.share <= 1.0:
+            raise ValueError(f"light jitter: share must be in (0, 1], got {self.share}")
+
+    def illumination(self, rng: np.random.Generator, size: int) -> torch.Tensor:
+        """float [3, size, size] ≥ 0: the multiplier one light makes."""
+        gain = rng.uniform(*self.gain) * (1 + rng.uniform(-self.cast, self.cast, 3))
+        coarse = 1 + rng.uniform(-self.spread, self.spread, (1, 1, 3, 3))
+        field = F.interpolate(torch.as_tensor(coarse, dtype=torch.float32), size=(size, size), mode="bicubic",
+                              align_corners=True)[0]
+        return (field * torch.as_tensor(gain, dtype=torch.float32).view(3, 1, 1)).clamp_min(0.05)

@@ -6,8 +6,9 @@ Layout: `<cache>/<encoder>@<input px>/<dataset recipe>/<episode key>-<steps>.<ca
 <camera>.px.npy` the frames of a camera whose encoder trains, resized to its input as uint8 [T, 3, S, S] (jittered
 afresh at every draw: reading and resizing recorded frames cost ~6× the encoder's own step); and
 `<episode key>.mask<px>.npy` the target masks resized to the encoder input, area-averaged to uint8 0..255. With
-table covers (`table_covers.TableCovers`) a share of the jittered token variants shows another table cover first;
-their directory is `<encoder>@<px>+covers<share>`. The recipe is a hash of how the dataset was made
+table covers (`table_covers.TableCovers`) a share of the jittered token variants shows another table cover first,
+with a light jitter (`augment.LightJitter`) a share another light; their directory is named after them
+(`<encoder>@<px>+covers<share>+light<share>`). The recipe is a hash of how the dataset was made
 (its collection settings and camera sizes), not of its episode list, so a dataset that grows keeps its cache. Files are written to a temporary name and
 renamed, so an interrupted build resumes where it stopped and never leaves a partial file under a final name.
 Plain .npy arrays (`allow_pickle=False`), never pickles.
@@ -26,7 +27,7 @@ from tqdm import tqdm
 from services.features.encoders import Encoder, to_pixels
 from sim_robot.dataset import Dataset
 
-from .augment import ColorJitter
+from .augment import ColorJitter, LightJitter
 from .data import recipe_fingerprint
 from .policy import mask_pixels
 from .table_covers import TableCovers
@@ -44,7 +45,8 @@ class FeatureCache:
     """`encoders`: each camera's encoder; a frozen one has its tokens cached, a trainable one its input pixels."""
 
     def __init__(self, root: str | Path, dataset: Dataset, encoders: dict[str, Encoder], variants: int = 1,
-                 jitter: ColorJitter | None = None, seed: int = 0, covers: TableCovers | None = None) -> None:
+                 jitter: ColorJitter | None = None, seed: int = 0, covers: TableCovers | None = None,
+                 light: LightJitter | None = None) -> None:
         if variants < 1:
             raise ValueError(f"variants must be ≥ 1 (variant 0 is the un-augmented frames), got {variants}")
         self.dataset, self.encoders, self.variants = dataset, encoders, variants
@@ -53,11 +55,13 @@ class FeatureCache:
         self.input_size = encoders["head"].spec.input_size
         self.fingerprint = recipe_fingerprint(dataset)
         self.pixel_cameras = tuple(cam for cam in CAMERAS if encoders[cam].spec.trainable)
-        if covers is not None and self.pixel_cameras:
-            raise ValueError(f"table covers are laid on cached token variants; the {', '.join(self.pixel_cameras)} "
-                             "encoder trains (its frames are jittered per draw, not cached in variants)")
-        self.covers = covers
-        tag = "" if covers is None else f"+covers{covers.share:g}"
+        if (covers is not None or light is not None) and self.pixel_cameras:
+            raise ValueError(f"table covers and light jitter go into cached token variants; the "
+                             f"{', '.join(self.pixel_cameras)} encoder trains (its frames are jittered per draw, "
+                             "not cached in variants)")
+        self.covers, self.light = covers, light
+        tag = ("" if covers is None else f"+covers{covers.share:g}") + ("" if light is None else
+                                                                         f"+light{light.share:g}")
         self.dirs = {cam: Path(root) / (f"pixels@{enc.spec.input_size}" if cam in self.pixel_cameras else
                                         f"{enc.spec.encoder_id.replace('/', '_').replace(':', '_')}"
                                         f"@{enc.spec.input_size}{tag}") / self.fingerprint
@@ -118,9 +122,15 @@ class FeatureCache:
                 rng = np.random.default_rng([self.seed, episode, k])  # both cameras: the same cover
                 if k and self.covers is not None and rng.uniform() < self.covers.share:
                     shown = self.covers(frames, np.asarray(getattr(ep, f"{camera}_table")[...]), rng)
+                light_rng = np.random.default_rng([self.seed, episode, k, 1])  # both cameras: the same light
+                light = None
+                if k and self.light is not None and light_rng.uniform() < self.light.share:
+                    light = self.light.illumination(light_rng, self.input_size)
                 out = []
                 for s in range(0, len(frames), batch):
                     pixels = to_pixels(shown[s:s + batch], self.input_size)
+                    if light is not None:
+                        pixels = (pixels * light).clamp_(0.0, 1.0)
                     if k:
                         pixels = self.jitter(pixels, generator)
                     out.append(encoder(pixels).to(torch.float16).numpy())

@@ -29,7 +29,7 @@ from tqdm import tqdm
 from dexgrasp_client.errors import FailedPrecondition, InvalidArgument
 
 from . import checkpoint as ckpt
-from .augment import ColorJitter
+from .augment import ColorJitter, LightJitter
 from .data import LowDim, action_windows, fingerprint, open_dataset, split_episodes
 from .diffusion import immiscible_noise, make_scheduler
 from .feature_cache import FeatureCache
@@ -78,6 +78,7 @@ class TrainOptions:
     init_from: str = ""  # checkpoint whose weights and normalizer the run starts from (fine-tuning)
     episodes: int = 0  # train on the dataset's first N episodes (0: all), e.g. the part an earlier run had
     table_covers: float = 0.0  # share of the jittered cache variants laid with another table cover (0: off)
+    light_jitter: float = 0.0  # share of the jittered cache variants shown under another light (0: off)
 
 
 # --------------------------------------------------------------------------------------------- processes
@@ -247,11 +248,13 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         same = next((e for e in encoders.values() if e.spec == spec and not spec.trainable), None)
         encoders[cam] = trainable or same or build_encoder(spec.encoder_id, input_size=spec.input_size)
     covers = TableCovers(share=opts.table_covers) if opts.table_covers else None
-    if covers is not None and opts.aug_variants < 2:
-        raise InvalidArgument("--table-covers lays covers on the augmented cache variants: give --aug-variants ≥ 2")
+    light = LightJitter(share=opts.light_jitter) if opts.light_jitter else None
+    if (covers or light) and opts.aug_variants < 2:
+        raise InvalidArgument("--table-covers and --light-jitter change the augmented cache variants: give "
+                              "--aug-variants ≥ 2")
     try:
         cache = FeatureCache(opts.cache_dir or out / "feature_cache", dataset, encoders,
-                             variants=opts.aug_variants, seed=opts.seed, covers=covers)
+                             variants=opts.aug_variants, seed=opts.seed, covers=covers, light=light)
     except ValueError as exc:
         raise InvalidArgument(str(exc)) from None
     if proc.main:

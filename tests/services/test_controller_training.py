@@ -14,6 +14,7 @@ import torch
 import zarr
 from safetensors.torch import load_file
 
+from services.controller.augment import LightJitter
 from services.controller.data import action_windows, split_episodes
 from services.controller.feature_cache import FeatureCache
 from services.controller.importers import import_paper_zarr
@@ -212,6 +213,14 @@ def test_table_covers_change_only_the_table_and_keep_its_shading():
         assert cover.shape == (3, 24, 32) and 0 <= cover.min() and cover.max() <= 1
 
 
+def test_a_light_is_one_smooth_positive_field_per_draw():
+    light = LightJitter(share=1.0)
+    a, b = (light.illumination(np.random.default_rng(seed), 56) for seed in (0, 1))
+    assert a.shape == (3, 56, 56) and a.min() > 0 and not torch.allclose(a, b)
+    # Smooth: neighbouring pixels differ far less than the field varies across the image.
+    assert (a[:, 1:] - a[:, :-1]).abs().max() < 0.25 * (a.max() - a.min())
+
+
 def test_cached_variants_show_table_covers_when_asked(tmp_path, make_tiny_dataset):
     data = make_tiny_dataset("data", episodes=2, table_masks=True)
     dataset = Dataset(data)
@@ -228,6 +237,11 @@ def test_cached_variants_show_table_covers_when_asked(tmp_path, make_tiny_datase
 
     assert torch.equal(tokens(plain, 0), tokens(covered, 0))  # the clean variant stays the recording
     assert not torch.allclose(tokens(plain, 1).float(), tokens(covered, 1).float(), atol=1e-2)
+    lit = FeatureCache(tmp_path / "cache", dataset, {"head": encoder, "wrist": encoder}, variants=3,
+                       light=LightJitter(share=1.0))
+    lit.build([1], progress=False)
+    assert lit.dirs["head"].parent.name.endswith("+light1") and torch.equal(tokens(lit, 0), tokens(plain, 0))
+    assert not torch.allclose(tokens(plain, 2).float(), tokens(lit, 2).float(), atol=1e-2)
     with pytest.raises(Exception, match="no head_table"):
         FeatureCache(tmp_path / "cache2", Dataset(make_tiny_dataset("plain", episodes=1)),
                      {"head": encoder, "wrist": encoder}, variants=2, covers=TableCovers()).build([0], progress=False)
