@@ -17,6 +17,7 @@ import shutil
 import uuid
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -401,7 +402,7 @@ class Episode:
     def wrist_table(self) -> zarr.Array:
         return self._array("wrist_table")
 
-    @property
+    @cached_property
     def has_table_masks(self) -> bool:
         return all(self._present(name) for name in OPTIONAL_ARRAYS)
 
