@@ -104,12 +104,12 @@ class FeatureCache:
             masks = mask_pixels(np.asarray(ep.mask[...]), self.input_size)[:, 0]
             _save_atomic(self.mask_path(episode), (masks * 255).round().to(torch.uint8).numpy())
         for camera in CAMERAS:
+            if all(f.is_file() for f in self._camera_paths(episode, camera)):
+                continue  # only the files still missing cost a read of the recorded frames
             frames = np.asarray(getattr(ep, camera)[...])
             if camera in self.pixel_cameras:
-                path = self.pixel_path(episode, camera)
-                if not path.is_file():
-                    pixels = to_pixels(frames, self.input_size)
-                    _save_atomic(path, (pixels * 255).round().to(torch.uint8).numpy())
+                pixels = to_pixels(frames, self.input_size)
+                _save_atomic(self.pixel_path(episode, camera), (pixels * 255).round().to(torch.uint8).numpy())
                 continue
             encoder = self.encoders[camera]
             for k in range(self.variants):
