@@ -27,6 +27,8 @@ from sim_robot.dataset import DEFAULT_RESOLUTION, DatasetWriter, EpisodeData, wr
 
 SCENE_BLOCK = 64  # scenes of a split generated at least at a time
 EXPERT_NAME = "scripted-expert-v3"  # recorded in the manifest: a changed expert (or physics) must not extend old data
+# Without its look-ahead the expert plans every grasp as scripted-expert-v2 did (its first choice, untried).
+EXPERT_NAME_NO_LOOKAHEAD = f"{EXPERT_NAME}-no-lookahead"
 MAX_FAILURE_RATIO = 1.0  # give up once failures exceed this times the episodes asked for (plus a margin)
 _FAILURE_MARGIN = 20
 
@@ -165,12 +167,13 @@ def record_attempt(
     hold_seconds: float,
     execution_noise: float = 0.0,
     table_masks: bool = False,
+    lookahead: bool = True,
 ) -> dict[str, Any]:
     """Run the expert once with recording; on success write the episode to `staged`. Returns a summary.
 
     With `execution_noise` [rad, std] the arm executes perturbed targets during transfer and approach while the
     recorded actions stay the expert's (`ExecutionNoise`); with `table_masks` where each camera sees the table
-    top is recorded too."""
+    top is recorded too; `lookahead=False` records the expert's first-choice grasp without trying it first."""
     _init_worker()
     from sim_robot.emulator import Emulator
     from sim_robot.expert import Expert
@@ -185,7 +188,7 @@ def record_attempt(
     with Emulator(attempt.scene, camera_sizes=sizes, seed=attempt.seed) as em:
         # Pass 1, physics only: the expert and the paper's hold test decide whether the attempt is kept.
         # Rendering is most of an attempt's cost, so failures (often a third or more) never pay for it.
-        expert = Expert(em, attempt.target, seed=attempt.seed)
+        expert = Expert(em, attempt.target, seed=attempt.seed, lookahead=lookahead)
         noise = ExecutionNoise(execution_noise, derive_seed(attempt.seed, 2))
         states, actions, executed = [], [], []
         while not expert.done:
@@ -232,9 +235,8 @@ def record_attempt(
 
 
 def _record_job(job: tuple) -> dict[str, Any]:
-    attempt, resolution, staged, hold_seconds, execution_noise, table_masks = job
-    return record_attempt(attempt, resolution, staged, hold_seconds=hold_seconds, execution_noise=execution_noise,
-                          table_masks=table_masks)
+    attempt, resolution, staged, options = job
+    return record_attempt(attempt, resolution, staged, **options)
 
 
 # ------------------------------------------------------------------------------------------------ collecting
@@ -251,12 +253,14 @@ def collect(
     hold_seconds: float | None = None,
     execution_noise: float = 0.0,
     table_masks: bool = False,
+    lookahead: bool = True,
 ) -> CollectReport:
     """Record until the dataset at `out_dir` holds `episodes` successful demonstrations.
 
     `split` names a split of `sim_robot.splits` (or pass `scenes`, a list cycled through). Rerunning with the
     same arguments resumes; a larger `episodes` extends the dataset with the same sequence. `table_masks` also
-    records where each camera sees the table top (`head_table`, `wrist_table`).
+    records where each camera sees the table top (`head_table`, `wrist_table`). `lookahead=False` records the
+    expert without its look-ahead (`EXPERT_NAME_NO_LOOKAHEAD`: the grasps scripted-expert-v2 planned).
     """
     from sim_robot.success import HOLD_SECONDS
 
@@ -269,7 +273,7 @@ def collect(
     source = SceneSource(split, seed, scenes)
     if execution_noise < 0:
         raise ValueError(f"execution_noise must be >= 0 rad, got {execution_noise}")
-    collection = {"expert": EXPERT_NAME, **source.describe(), "seed": seed, "hold_seconds": hold,
+    collection = {"expert": EXPERT_NAME if lookahead else EXPERT_NAME_NO_LOOKAHEAD, **source.describe(), "seed": seed, "hold_seconds": hold,
                   "resolution": list(resolution)}
     if execution_noise:  # only when used, so datasets recorded before the option existed stay resumable
         collection["execution_noise"] = float(execution_noise)
@@ -303,7 +307,9 @@ def collect(
                                        f"last: {result['scene_id']}: {result['reason']}")
 
         def job(k: int) -> tuple:
-            return (source.attempt(k), resolution, str(writer.staging_dir()), hold, execution_noise, table_masks)
+            return (source.attempt(k), resolution, str(writer.staging_dir()),
+                    {"hold_seconds": hold, "execution_noise": execution_noise, "table_masks": table_masks,
+                     "lookahead": lookahead})
 
         if workers == 1:
             while len(writer.episodes) < episodes:

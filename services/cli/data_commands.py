@@ -17,7 +17,8 @@ def _collect(args: argparse.Namespace) -> int:
     try:
         report = collect(args.out, args.episodes, split=args.split, seed=args.seed, workers=args.workers,
                          resolution=parse_resolution(args.resolution), progress=not args.quiet,
-                         execution_noise=args.execution_noise, table_masks=args.table_masks)
+                         execution_noise=args.execution_noise, table_masks=args.table_masks,
+                         lookahead=not args.no_lookahead)
     except (DatasetError, ValueError) as exc:
         # e.g. resuming a dataset recorded with other arguments: a usage error, not a crash.
         raise InvalidArgument(str(exc)) from exc
@@ -90,6 +91,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--table-masks", dest="table_masks", action="store_true",
                    help="also record where each camera sees the table top (head_table, wrist_table), for "
                         "table-cover augmentation in training")
+    p.add_argument("--no-lookahead", dest="no_lookahead", action="store_true",
+                   help="record the expert's first-choice grasps without trying them in a copy of the world "
+                        "first (the grasps of scripted-expert-v2, which recorded the shipped checkpoint's stage 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_collect)
 

@@ -147,3 +147,13 @@ def test_execution_noise_is_correlated_bounded_and_arm_only():
     after = np.array([noise.executed(a, "close") for _ in range(40)])
     assert np.abs(after[-1]).max() < 1e-3 < np.abs(after[0]).max(), "decays to nothing near the object"
     assert recorder.ExecutionNoise(0.0, seed=3).executed(a, "transfer") is a
+
+
+def test_without_lookahead_the_expert_is_named_apart_and_takes_its_first_choice(tmp_path, two):
+    _collect(tmp_path / "first", 1, lookahead=False)
+    first = Dataset(tmp_path / "first")
+    assert first.collection["expert"] == recorder.EXPERT_NAME_NO_LOOKAHEAD != Dataset(two[0]).collection["expert"]
+    assert first.episodes[0].extra["strategy"] == {"kind": None, "rank": 0, "yaw": 0.0}
+    # A recording of one expert is never extended by the other.
+    with pytest.raises(DatasetError, match="expert"):
+        _collect(tmp_path / "first", 2)
