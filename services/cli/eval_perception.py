@@ -44,7 +44,9 @@ def _run(args: argparse.Namespace) -> int:
         segmentation = evaluation.evaluate_segmentation(api, evaluation.segmentation_items(segmented, size))
         tracking = []
         for k, scene in enumerate(islice(scenes, args.episodes)):
-            episode = evaluation.record_episode(scene, args.seed + k, disturb=k < args.disturbed, camera_size=size)
+            record = dict(disturb=k < args.disturbed, camera_size=size)
+            episode = (evaluation.cached_episode(args.recordings, scene, args.seed + k, **record) if args.recordings
+                       else evaluation.record_episode(scene, args.seed + k, **record))
             tracking.append(evaluation.track_episode(api, episode))
             print(f"episode {k + 1}/{args.episodes} {scene.id}: track IoU {tracking[-1]['track_iou']:.3f}"
                   + (f", recovery {tracking[-1]['recovery_s']} s" if "recovery_s" in tracking[-1] else ""))
@@ -74,6 +76,8 @@ def register(eval_subparsers: argparse._SubParsersAction) -> None:
                    help="scenes whose every visible object is segmented (-1: all, 0: skip segmentation)")
     p.add_argument("--episodes", type=int, default=0, help="recorded grasp episodes to track (the first scenes)")
     p.add_argument("--disturbed", type=int, default=0, help="of those, how many move the target mid-approach")
+    p.add_argument("--recordings", help="keep the recorded episodes in this directory and reuse them when the same "
+                                       "scene, seed, disturbance, size and expert come again")
     p.add_argument("--size", default="640x480", help="head camera size WxH")
     p.add_argument("--target", default="local", help="'local' (in-process core) or grpc://HOST:PORT")
     p.add_argument("--segmenter", help="override the configured segmenter (local target only)")

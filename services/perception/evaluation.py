@@ -12,6 +12,8 @@ Results are grouped per condition, "background/lighting".
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import time
 from collections import defaultdict
@@ -120,6 +122,31 @@ def record_episode(scene, seed: int = 0, *, disturb: bool = False,
                 moved_at = len(frames)
             emu.step(expert.act())
     return RecordedEpisode(scene.id, condition(scene), target, frames, masks, moved_at, ROBOT.control_period)
+
+
+def cached_episode(directory, scene, seed: int = 0, *, disturb: bool = False,
+                   camera_size: tuple[int, int] | None = None) -> RecordedEpisode:
+    """`record_episode`, kept in `directory` and read back when the same scene, seed, disturbance, camera size
+    and expert were recorded before: recording is most of a tracking evaluation's time, tracking a few seconds."""
+    from pathlib import Path
+
+    from sim_robot.recorder import EXPERT_NAME
+
+    key = json.dumps([scene.model_dump(mode="json"), seed, disturb, camera_size, EXPERT_NAME], sort_keys=True)
+    path = Path(directory) / f"{scene.id}-{hashlib.sha1(key.encode()).hexdigest()[:12]}.npz"
+    if path.exists():
+        with np.load(path) as f:
+            moved = int(f["moved_at"])
+            return RecordedEpisode(scene.id, condition(scene), str(f["target"]), list(f["frames"]),
+                                   list(f["masks"]), None if moved < 0 else moved, float(f["step_period_s"]))
+    episode = record_episode(scene, seed, disturb=disturb, camera_size=camera_size)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_suffix(".partial.npz")  # a run stopped mid-write leaves no file that reads as complete
+    np.savez_compressed(partial, frames=np.stack(episode.frames), masks=np.stack(episode.masks),
+                        target=episode.target, step_period_s=episode.step_period_s,
+                        moved_at=-1 if episode.moved_at is None else episode.moved_at)
+    partial.replace(path)
+    return episode
 
 
 def track_episode(api: PerceptionAPI, episode: RecordedEpisode) -> dict:

@@ -49,3 +49,27 @@ def test_aggregate_groups_by_condition():
     assert result["all"]["objects"] == 3
     assert result["a/white"]["track_mean_iou"] == 0.7
     assert result["a/white"]["recovered_within_1s"] == 1 and result["a/white"]["never_recovered"] == 1
+
+
+def test_recorded_episodes_are_kept_and_read_back_unchanged(tmp_path, monkeypatch):
+    import numpy as np
+
+    from services.perception import evaluation
+    from sim_robot.splits import generate
+
+    scene = generate("single-seen", 1, 3)[0]
+    first = evaluation.cached_episode(tmp_path, scene, 5, disturb=True, camera_size=(160, 120))
+    (kept,) = tmp_path.glob("*.npz")
+
+    def no_recording(*args, **kwargs):
+        raise AssertionError("recorded again")
+
+    monkeypatch.setattr(evaluation, "record_episode", no_recording)
+    again = evaluation.cached_episode(tmp_path, scene, 5, disturb=True, camera_size=(160, 120))
+    assert again.moved_at == first.moved_at == evaluation.DISTURB_STEP and again.target == first.target
+    assert len(again.frames) == len(first.frames) and np.array_equal(again.frames[-1], first.frames[-1])
+    assert all(np.array_equal(a, b) for a, b in zip(again.masks, first.masks))
+    # Another seed is another episode: recorded, not read back.
+    with pytest.raises(AssertionError, match="recorded again"):
+        evaluation.cached_episode(tmp_path, scene, 6, disturb=True, camera_size=(160, 120))
+    assert list(tmp_path.glob("*.npz")) == [kept]
