@@ -23,6 +23,7 @@ the object itself, visible. Each frame:
 The colour model's background learns the ring around the object and, under a steady light, a second model learns
 what came in (the arm and hand): the object is judged against that one, so a white lid is not "table".
 Confidence is the mean colour posterior inside the mask times the visible fraction of the first-frame area.
+Frames are scaled by one exposure gain fixed at the first frame, so dim scenes keep the contrast these tests need.
 """
 
 from __future__ import annotations
@@ -67,6 +68,9 @@ class TrackerTuning:
     steady_light_fraction: float = 0.7  # the light is steady while this much of the view is as in the rest frame
     speck_px: int = 4  # visible pieces of an object at rest smaller than this are noise
     moved_away_fraction: float = 0.05  # a hidden object at rest is re-found elsewhere only this much of it at once
+    arrivals_confidence: float = 0.4  # frames less sure than this teach the arrivals model nothing
+    exposure_white: float = 235.0  # frames are scaled so that the first frame's brightest part reaches this...
+    max_gain: float = 6.0  # ...by at most this factor
 
 
 class ClassicalTrack:
@@ -74,6 +78,12 @@ class ClassicalTrack:
 
     def __init__(self, image: np.ndarray, mask: np.ndarray, tuning: TrackerTuning = TrackerTuning()) -> None:
         self.tuning = tuning
+        # In dim light every colour lies in the lowest few levels: a dark hand over a dark cup then differs by
+        # less than the rest test's level and shares its colour bins. One gain for the whole track, from the
+        # first frame, restores the contrast and keeps frames comparable with each other.
+        bright = float(np.percentile(cv2.cvtColor(image[::4, ::4], cv2.COLOR_RGB2GRAY), 99))
+        self.gain = float(np.clip(tuning.exposure_white / max(bright, 1.0), 1.0, tuning.max_gain))
+        image = self._exposed(image)
         self.size = (image.shape[1], image.shape[0])
         self.model = ColourModel(colour_bins(image), mask, self._ring(mask))
         self.reference_area = max(int(np.count_nonzero(mask)), 1)
@@ -109,8 +119,12 @@ class ClassicalTrack:
     def close(self) -> None:
         self.previous = None
 
+    def _exposed(self, image: np.ndarray) -> np.ndarray:
+        return image if self.gain == 1.0 else cv2.convertScaleAbs(image, alpha=self.gain)
+
     def step(self, image: np.ndarray) -> tuple[np.ndarray, float]:
         t = self.tuning
+        image = self._exposed(image)
         band = max(t.band_min_px, t.band_scale * float(self.extent.max()))
         follow = max(t.follow_band_px, t.follow_band_scale * float(self.extent.max()))
         found, motion = None, None
@@ -178,8 +192,9 @@ class ClassicalTrack:
         believed = inside & (posterior > 0.5) if confidence >= t.confident else None
         # What came in — the arm and hand, their shadows — is learnt anywhere in the window, so that its colours
         # are known before it covers the object or holds it.
+        # Not from an unsure frame: then the object itself may be what "came in" (pushed to a new place).
         arrived = (~unchanged[y1:y2, x1:x2] & ~(cv2.dilate(inside.astype(np.uint8), disk(2)) > 0)
-                   if steady_light else None)
+                   if steady_light and confidence >= t.arrivals_confidence else None)
         self.model.update(bins, believed, self._ring(inside), foreground_rate=t.foreground_rate,
                           background_rate=t.background_rate, arrived=arrived)
         return mask, confidence

@@ -59,11 +59,19 @@ def _start(centre=(80, 60)):
     return ClassicalTracker().start(image, truth)
 
 
-def test_an_object_at_rest_is_what_still_shows_of_it_under_a_look_alike_arm():
-    track = _start()
+def _dim(image, light):
+    return np.round(image * light).astype(np.uint8)
+
+
+@pytest.mark.parametrize("light", [1.0, 0.2])
+def test_an_object_at_rest_is_what_still_shows_of_it_under_a_look_alike_arm(light):
+    # At a fifth of the light (the emulator's "dark") the arm differs from the disc by less than the rest
+    # test's level in raw pixel values: only the track's exposure gain keeps them apart.
+    image, truth = _frame((80, 60))
+    track = ClassicalTracker().start(_dim(image, light), truth)
     for x in range(40, 82, 6):  # the arm slides in from the left over half the disc and stops
         image, truth = _frame((80, 60), arm=_bar(x - 40, x))
-        mask, confidence = track.step(image)
+        mask, confidence = track.step(_dim(image, light))
         assert iou(mask, truth) > 0.9, f"arm edge at {x}"
         assert not (mask & _bar(x - 40, x)).any()  # none of the arm, though it has the object's colour
         assert 0.0 <= confidence <= 1.0
