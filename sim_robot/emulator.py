@@ -342,6 +342,12 @@ class Emulator:
         geom = self._segment_geoms(camera)
         return (geom >= 0) & (self._geom_obj[geom] == self.object_names.index(name))
 
+    def robot_mask(self, camera: str = "head") -> np.ndarray:
+        """bool HxW: where the robot's own arm and hand are seen in the camera (what a real robot renders from its
+        kinematic model and joint states to tell itself apart from the scene)."""
+        geom = self._segment_geoms(camera)
+        return (geom >= 0) & self._robot_geom[np.maximum(geom, 0)]
+
     def table_mask(self, camera: str = "head") -> np.ndarray:
         """bool HxW: where the table top is seen in the camera (what an augmentation may lay another cover on)."""
         return self._segment_geoms(camera) == self._table_geom

@@ -68,7 +68,7 @@ class PerceptionAPI(Protocol):
     def segment(self, image: np.ndarray, box: np.ndarray) -> SegmentResult: ...
     def start(self, image: np.ndarray, *, mask: np.ndarray | None = None,
               box: np.ndarray | None = None) -> TrackingResult: ...
-    def step(self, session_id: str, image: np.ndarray) -> TrackingResult: ...
+    def step(self, session_id: str, image: np.ndarray, robot_mask: np.ndarray | None = None) -> TrackingResult: ...
     def stop(self, session_id: str) -> None: ...
     def close(self) -> None: ...
 
@@ -106,10 +106,12 @@ class PerceptionClient:
         request = start_request(image, mask, box, self._image_encoding, self._mask_encoding)
         return TrackingResult.from_proto(self._call(self._stub.StartTracking, request))
 
-    def step(self, session_id: str, image: np.ndarray) -> TrackingResult:
+    def step(self, session_id: str, image: np.ndarray, robot_mask: np.ndarray | None = None) -> TrackingResult:
         request = pb.StepTrackingRequest(session_id=session_id,
                                          image=codec.encode_image(image, encoding=self._image_encoding),
                                          mask_encoding=self._mask_encoding)
+        if robot_mask is not None:
+            request.robot_mask.CopyFrom(codec.encode_mask(robot_mask, cpb.MASK_ENCODING_RLE))
         return TrackingResult.from_proto(self._call(self._stub.StepTracking, request))
 
     def stop(self, session_id: str) -> None:

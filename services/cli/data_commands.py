@@ -113,7 +113,8 @@ def register_eval(ev: argparse._SubParsersAction) -> None:
                                         "(default: the shipped one)")
     p.add_argument("--masks", default="ground-truth", choices=list(MASK_SOURCES),
                    help="with --policy controller: the target mask from the emulator, or tracked by perception "
-                        "(started from the ground-truth box)")
+                        "(started from the ground-truth box; perception+robot: the tracker is also told where "
+                        "the robot's own arm and hand are seen)")
     p.add_argument("--perception", default="local",
                    help="with --masks perception: 'local' (in-process, default backends) or grpc://HOST:PORT")
     source = p.add_mutually_exclusive_group(required=True)

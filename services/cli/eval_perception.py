@@ -47,14 +47,14 @@ def _run(args: argparse.Namespace) -> int:
             record = dict(disturb=k < args.disturbed, camera_size=size)
             episode = (evaluation.cached_episode(args.recordings, scene, args.seed + k, **record) if args.recordings
                        else evaluation.record_episode(scene, args.seed + k, **record))
-            tracking.append(evaluation.track_episode(api, episode))
+            tracking.append(evaluation.track_episode(api, episode, robot_masks=args.robot_masks))
             print(f"episode {k + 1}/{args.episodes} {scene.id}: track IoU {tracking[-1]['track_iou']:.3f}"
                   + (f", recovery {tracking[-1]['recovery_s']} s" if "recovery_s" in tracking[-1] else ""))
     finally:
         api.close()
     aggregated = evaluation.aggregate(segmentation, tracking)
     report = dict(split=args.split, scenes_file=args.scenes, count=len(scenes), seed=args.seed, size=list(size),
-                  target=args.target, backends=overrides, aggregated=aggregated,
+                  target=args.target, backends=overrides, robot_masks=args.robot_masks, aggregated=aggregated,
                   per_item=dict(segmentation=segmentation, tracking=tracking))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(report, indent=1))
@@ -78,6 +78,9 @@ def register(eval_subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--disturbed", type=int, default=0, help="of those, how many move the target mid-approach")
     p.add_argument("--recordings", help="keep the recorded episodes in this directory and reuse them when the same "
                                        "scene, seed, disturbance, size and expert come again")
+    p.add_argument("--robot-masks", dest="robot_masks", action="store_true",
+                   help="tell the tracker where the robot's own arm and hand are seen in each frame (the "
+                        "emulator renders it; a real robot renders it from its model and joint states)")
     p.add_argument("--size", default="640x480", help="head camera size WxH")
     p.add_argument("--target", default="local", help="'local' (in-process core) or grpc://HOST:PORT")
     p.add_argument("--segmenter", help="override the configured segmenter (local target only)")

@@ -31,7 +31,8 @@ from sim_robot.recorder import derive_seed
 
 POLICY_NAME = "controller"
 LOCAL = "local"
-MASK_SOURCES = ("ground-truth", "perception")
+# "perception+robot": tracked, the tracker told where the robot's own arm and hand are seen in each frame
+MASK_SOURCES = ("ground-truth", "perception", "perception+robot")
 
 
 class ControllerPolicy(Policy):
@@ -40,9 +41,10 @@ class ControllerPolicy(Policy):
     observes = frozenset()
 
     def __init__(self, controller: ControllerAPI, *, seed: int = 0, execute_steps: int = 0,
-                 perception: PerceptionAPI | None = None) -> None:
+                 perception: PerceptionAPI | None = None, robot_masks: bool = False) -> None:
         self._controller = controller
         self._perception = perception  # None: ground-truth masks
+        self._robot_masks = robot_masks
         self._session: str | None = None
         self._mask: np.ndarray | None = None
         self._ious: list[float] = []
@@ -86,7 +88,8 @@ class ControllerPolicy(Policy):
             started = self._perception.start(head, box=box)
             self._session, self._mask = started.session_id, started.mask
         else:
-            self._mask = self._perception.step(self._session, head).mask
+            robot = self._emulator.robot_mask("head") if self._robot_masks else None
+            self._mask = self._perception.step(self._session, head, robot).mask
         self._ious.append(iou(self._mask, truth))
         return self._mask
 
@@ -124,7 +127,8 @@ class ControllerPolicyFactory:
     """`seed -> ControllerPolicy`, picklable for spawned evaluation workers (each builds its own controller).
 
     `controller` is "local" (the checkpoint loaded in-process) or a served controller's grpc://HOST:PORT;
-    `masks` "ground-truth" or "perception", whose tracker is `perception`: "local" (the perception service's
+    `masks` "ground-truth", "perception" or "perception+robot" (the tracker also told where the robot is seen),
+    whose tracker is `perception`: "local" (the perception service's
     core with its default backends, in-process) or grpc://HOST:PORT.
     """
 
@@ -170,7 +174,7 @@ class ControllerPolicyFactory:
         return sizes["head"]
 
     def perception_api(self) -> PerceptionAPI | None:
-        if self.masks != "perception":
+        if self.masks == "ground-truth":
             return None
         key = (self.perception, self.token)
         if key not in _PERCEPTION:
@@ -181,7 +185,7 @@ class ControllerPolicyFactory:
 
     def __call__(self, seed: int) -> ControllerPolicy:
         return ControllerPolicy(self.api(), seed=seed, execute_steps=self.execute_steps,
-                                perception=self.perception_api())
+                                perception=self.perception_api(), robot_masks=self.masks == "perception+robot")
 
 
 register_policy(POLICY_NAME, ControllerPolicyFactory())

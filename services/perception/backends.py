@@ -22,8 +22,9 @@ class Segmenter(Protocol):
 
 
 class Track(Protocol):
-    def step(self, image: np.ndarray) -> tuple[np.ndarray, float]:
-        """(bool H×W mask, confidence in [0, 1]) of the tracked object in the next frame."""
+    def step(self, image: np.ndarray, robot: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+        """(bool H×W mask, confidence in [0, 1]) of the tracked object in the next frame. `robot`, when the
+        caller knows it: where the robot's own arm and hand are seen (a model tracker may ignore it)."""
 
     def close(self) -> None: ...
 

@@ -95,6 +95,7 @@ class ClassicalTrack:
         self.velocity = np.zeros(2)
         self.unseen = 0 if box is not None else 1
         self.steady_light = False
+        self._robot: np.ndarray | None = None
         self._rest(image, mask)
 
     def _rest(self, image: np.ndarray, mask: np.ndarray) -> None:
@@ -122,9 +123,12 @@ class ClassicalTrack:
     def _exposed(self, image: np.ndarray) -> np.ndarray:
         return image if self.gain == 1.0 else cv2.convertScaleAbs(image, alpha=self.gain)
 
-    def step(self, image: np.ndarray) -> tuple[np.ndarray, float]:
+    def step(self, image: np.ndarray, robot: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+        """The object's mask in this frame and the confidence in it. `robot` (optional, bool HxW): where the
+        robot's own arm and hand are seen, which the object's visible pixels never are."""
         t = self.tuning
         image = self._exposed(image)
+        self._robot = robot
         band = max(t.band_min_px, t.band_scale * float(self.extent.max()))
         follow = max(t.follow_band_px, t.follow_band_scale * float(self.extent.max()))
         found, motion = None, None
@@ -217,6 +221,8 @@ class ClassicalTrack:
         x2, y2 = min(w, int(box[2]) + 2), min(h, int(box[3]) + 2)
         crop = image[y1:y2, x1:x2]
         seen = self.rest_mask[y1:y2, x1:x2] & unchanged[y1:y2, x1:x2]
+        if self._robot is not None:
+            seen &= ~self._robot[y1:y2, x1:x2]
         seen = _without_specks(seen, t.speck_px)
         if np.count_nonzero(seen) < t.min_visible_px:
             return None
@@ -335,6 +341,8 @@ class ClassicalTrack:
         likely = (smooth > t.found_posterior) & ~scenery[y1:y2, x1:x2]  # what did not change since rest is not it
         if steady is not None:
             likely &= steady[y1:y2, x1:x2]
+        if self._robot is not None:
+            likely &= ~self._robot[y1:y2, x1:x2]
         count, labels, stats, centroids = cv2.connectedComponentsWithStats(likely.astype(np.uint8), connectivity=8)
         if count <= 1:
             return None

@@ -89,14 +89,18 @@ class Perception:
         session = self.sessions.add(self.tracker.start(image, mask), _size(image))
         return TrackingResult(session.session_id, mask, 1.0, 0, (time.perf_counter() - start) * 1e3)
 
-    def step(self, session_id: str, image: np.ndarray) -> TrackingResult:
+    def step(self, session_id: str, image: np.ndarray, robot_mask: np.ndarray | None = None) -> TrackingResult:
+        """The tracked object in the next frame; `robot_mask`, optional: where the robot's own arm and hand are
+        seen in it (the classical tracker never takes those pixels for the object)."""
         start = time.perf_counter()
         image = codec.check_rgb(image)
+        if robot_mask is not None:
+            robot_mask = check_mask_for(robot_mask, _size(image), "robot_mask")
         with self.sessions.use(session_id) as session:
             if _size(image) != session.size:
                 raise InvalidArgument(f"image: {image.shape[1]}×{image.shape[0]} differs from the session's "
                                       f"{session.size[0]}×{session.size[1]} frames")
-            mask, confidence = session.track.step(image)
+            mask, confidence = session.track.step(image, robot_mask)
             session.frame_index += 1
             index = session.frame_index
         return TrackingResult(session_id, mask, float(confidence), index, (time.perf_counter() - start) * 1e3)

@@ -55,7 +55,7 @@ class CutieTrack:
         return torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1))).float().div(255).to(
             self._tracker.device)
 
-    def step(self, image: np.ndarray) -> tuple[np.ndarray, float]:
+    def step(self, image: np.ndarray, robot: np.ndarray | None = None) -> tuple[np.ndarray, float]:
         with self._tracker._torch.inference_mode():
             probabilities = self._processor.step(self._tensor(image))  # [1 + objects, H, W], background first
         object_probability = probabilities[1].cpu().numpy()

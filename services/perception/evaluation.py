@@ -33,7 +33,7 @@ DISTURB_DISTANCE_M = 0.04  # the issue asks for 3–5 cm
 class PerceptionAPI(Protocol):
     def segment(self, image: np.ndarray, box: np.ndarray) -> Any: ...
     def start(self, image: np.ndarray, *, mask: np.ndarray | None = None, box: np.ndarray | None = None) -> Any: ...
-    def step(self, session_id: str, image: np.ndarray) -> Any: ...
+    def step(self, session_id: str, image: np.ndarray, robot_mask: np.ndarray | None = None) -> Any: ...
     def stop(self, session_id: str) -> None: ...
 
 
@@ -90,6 +90,7 @@ class RecordedEpisode:
     masks: list[np.ndarray]  # the target's ground-truth head mask per frame
     moved_at: int | None = None  # index of the first frame after the disturbance
     step_period_s: float = 0.05
+    robot_masks: list[np.ndarray] | None = None  # where the robot's own arm and hand are seen, per frame
 
 
 def record_episode(scene, seed: int = 0, *, disturb: bool = False,
@@ -108,10 +109,11 @@ def record_episode(scene, seed: int = 0, *, disturb: bool = False,
     rng = np.random.default_rng(seed)
     with Emulator(scene, camera_sizes=sizes, seed=seed) as emu:
         expert = Expert(emu, target, seed=seed)
-        frames, masks, moved_at = [], [], None
+        frames, masks, robot, moved_at = [], [], [], None
         while True:
             frames.append(emu.render("head"))
             masks.append(emu.object_mask(target))
+            robot.append(emu.robot_mask())
             if expert.done:
                 break
             if disturb and len(frames) == DISTURB_STEP:
@@ -121,7 +123,7 @@ def record_episode(scene, seed: int = 0, *, disturb: bool = False,
                 emu.set_object_pose(target, pos + shift, quat)
                 moved_at = len(frames)
             emu.step(expert.act())
-    return RecordedEpisode(scene.id, condition(scene), target, frames, masks, moved_at, ROBOT.control_period)
+    return RecordedEpisode(scene.id, condition(scene), target, frames, masks, moved_at, ROBOT.control_period, robot)
 
 
 def cached_episode(directory, scene, seed: int = 0, *, disturb: bool = False,
@@ -136,28 +138,35 @@ def cached_episode(directory, scene, seed: int = 0, *, disturb: bool = False,
     path = Path(directory) / f"{scene.id}-{hashlib.sha1(key.encode()).hexdigest()[:12]}.npz"
     if path.exists():
         with np.load(path) as f:
-            moved = int(f["moved_at"])
-            return RecordedEpisode(scene.id, condition(scene), str(f["target"]), list(f["frames"]),
-                                   list(f["masks"]), None if moved < 0 else moved, float(f["step_period_s"]))
+            if "robot_masks" in f:  # files written before robot masks were recorded are recorded again
+                moved = int(f["moved_at"])
+                return RecordedEpisode(scene.id, condition(scene), str(f["target"]), list(f["frames"]),
+                                       list(f["masks"]), None if moved < 0 else moved, float(f["step_period_s"]),
+                                       list(f["robot_masks"]))
     episode = record_episode(scene, seed, disturb=disturb, camera_size=camera_size)
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_suffix(".partial.npz")  # a run stopped mid-write leaves no file that reads as complete
     np.savez_compressed(partial, frames=np.stack(episode.frames), masks=np.stack(episode.masks),
+                        robot_masks=np.stack(episode.robot_masks),
                         target=episode.target, step_period_s=episode.step_period_s,
                         moved_at=-1 if episode.moved_at is None else episode.moved_at)
     partial.replace(path)
     return episode
 
 
-def track_episode(api: PerceptionAPI, episode: RecordedEpisode) -> dict:
-    """Start from the first frame's ground-truth box, step through the rest; per-frame IoU and timings."""
+def track_episode(api: PerceptionAPI, episode: RecordedEpisode, *, robot_masks: bool = False) -> dict:
+    """Start from the first frame's ground-truth box, step through the rest; per-frame IoU and timings. With
+    `robot_masks` each step is told where the robot is seen (the episode's recorded robot masks)."""
+    if robot_masks and episode.robot_masks is None:
+        raise ValueError(f"episode {episode.scene_id}: recorded without robot masks")
     box = mask_box(episode.masks[0])
     session = api.start(episode.frames[0], box=box)
     ious, step_ms = [iou(session.mask, episode.masks[0])], []
     try:
-        for frame, truth in zip(episode.frames[1:], episode.masks[1:]):
+        robot = episode.robot_masks[1:] if robot_masks else [None] * (len(episode.frames) - 1)
+        for frame, truth, seen in zip(episode.frames[1:], episode.masks[1:], robot):
             start = time.perf_counter()
-            result = api.step(session.session_id, frame)
+            result = api.step(session.session_id, frame, seen)
             step_ms.append((time.perf_counter() - start) * 1e3)
             ious.append(iou(result.mask, truth))
     finally:

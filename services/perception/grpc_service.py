@@ -34,7 +34,8 @@ class PerceptionServicer(perception_pb2_grpc.PerceptionServiceServicer):
 
     def StepTracking(self, request, context):
         image = codec.decode_image(request.image, "image")
-        return self.perception.step(request.session_id, image).to_proto(request.mask_encoding)
+        robot = codec.decode_mask(request.robot_mask, "robot_mask") if request.HasField("robot_mask") else None
+        return self.perception.step(request.session_id, image, robot).to_proto(request.mask_encoding)
 
     def StopTracking(self, request, context):
         self.perception.stop(request.session_id)

@@ -83,7 +83,7 @@ class Sam2VideoTrack:
             for frame in [f for f in tracked if f < oldest]:
                 del tracked[frame]
 
-    def step(self, image: np.ndarray) -> tuple[np.ndarray, float]:
+    def step(self, image: np.ndarray, robot: np.ndarray | None = None) -> tuple[np.ndarray, float]:
         output = self._run(image)
         mask = self._tracker.inputs.masks(output.pred_masks[0, 0], self._shape)
         confidence = float(self._tracker._torch.sigmoid(output.object_score_logits.reshape(-1)[0]))

@@ -53,13 +53,17 @@ def test_served_controller_gives_the_same_episode(checkpoint):
     assert same[0] == same[1], "seeded chunks make an episode reproducible, local or remote"
 
 
-def test_perception_masks_are_tracked_every_step_and_scored(checkpoint, monkeypatch):
-    factory = ControllerPolicyFactory(checkpoint=str(checkpoint), torch_threads=1, masks="perception")
+@pytest.mark.parametrize("masks", ["perception", "perception+robot"])
+def test_perception_masks_are_tracked_every_step_and_scored(checkpoint, monkeypatch, masks):
+    factory = ControllerPolicyFactory(checkpoint=str(checkpoint), torch_threads=1, masks=masks)
     api = factory.perception_api()
     calls = {"start": 0, "step": 0, "stop": 0}
+    robot_masks = []
     for name in calls:
         def counted(*a, _name=name, _real=getattr(api, name), **k):
             calls[_name] += 1
+            if _name == "step":
+                robot_masks.append(a[2])
             return _real(*a, **k)
         monkeypatch.setattr(api, name, counted)
     results = _evaluate(factory, attempts=2)
@@ -68,6 +72,9 @@ def test_perception_masks_are_tracked_every_step_and_scored(checkpoint, monkeypa
     # One session per attempt, stepped on every control step after the first, each stopped.
     assert calls["start"] == attempts and calls["step"] == attempts * (STEPS - 1)
     assert calls["stop"] == attempts
+    # With "+robot" every step is told where the emulator sees the arm; without, never.
+    told = [m is not None and m.any() for m in robot_masks]
+    assert all(told) if masks == "perception+robot" else not any(told)
     assert 0.0 <= row["policy"]["mask_iou"] <= 1.0
     assert results["aggregated"]["policy_mean"]["mask_iou"] == row["policy"]["mask_iou"]
     assert "policy" not in _evaluate(ControllerPolicyFactory(checkpoint=str(checkpoint), torch_threads=1))[

@@ -69,6 +69,9 @@ def test_recorded_episodes_are_kept_and_read_back_unchanged(tmp_path, monkeypatc
     assert again.moved_at == first.moved_at == evaluation.DISTURB_STEP and again.target == first.target
     assert len(again.frames) == len(first.frames) and np.array_equal(again.frames[-1], first.frames[-1])
     assert all(np.array_equal(a, b) for a, b in zip(again.masks, first.masks))
+    assert all(np.array_equal(a, b) for a, b in zip(again.robot_masks, first.robot_masks))
+    # The arm is in view and never where the target is seen.
+    assert again.robot_masks[-1].any() and not any((r & m).any() for r, m in zip(again.robot_masks, again.masks))
     # Another seed is another episode: recorded, not read back.
     with pytest.raises(AssertionError, match="recorded again"):
         evaluation.cached_episode(tmp_path, scene, 6, disturb=True, camera_size=(160, 120))

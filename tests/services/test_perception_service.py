@@ -164,6 +164,19 @@ def test_a_frame_of_another_size_is_refused(perception, scene_frames):
     perception.stop(session.session_id)
 
 
+def test_a_step_takes_a_robot_mask_of_the_frame_size_only(perception, scene_frames):
+    image, truth, frames, masks = scene_frames
+    session = perception.start(image, mask=truth)
+    robot = np.zeros_like(truth)
+    robot[: SIZE[1] // 3] = True  # the arm, over the top third of the view (not over the object)
+    result = perception.step(session.session_id, frames[0], robot_mask=robot)
+    assert iou(result.mask, masks[0]) > 0.6 and not (result.mask & robot).any()
+    with pytest.raises(InvalidArgument, match="robot_mask"):
+        perception.step(session.session_id, frames[1], robot_mask=robot[:100])
+    assert perception.step(session.session_id, frames[1]).frame_index == 2  # the session survived
+    perception.stop(session.session_id)
+
+
 def test_unknown_and_stopped_sessions_are_not_found(perception, scene_frames):
     image, truth, frames, _ = scene_frames
     with pytest.raises(NotFound, match="'nope' is unknown"):
@@ -178,7 +191,7 @@ def test_unknown_and_stopped_sessions_are_not_found(perception, scene_frames):
 class _FakeTrack:
     closed = False
 
-    def step(self, image):
+    def step(self, image, robot=None):
         return np.zeros(image.shape[:2], bool), 0.0
 
     def close(self):

@@ -119,3 +119,25 @@ def test_the_colour_model_is_undecided_on_colours_it_never_saw_and_can_judge_aga
     assert model.posterior(bins, against_arrivals=True)[~truth].mean() == pytest.approx(0.5, abs=0.05)
     model.update(bins, None, ~truth, foreground_rate=0.0, background_rate=0.25, arrived=~truth)
     assert model.posterior(bins, against_arrivals=True)[~truth].mean() < 0.1
+
+
+def test_told_where_the_robot_is_a_lost_object_is_not_found_on_the_arm():
+    """The disc is carried out of sight; an arm in exactly its colours stays near where it was. Re-detection by
+    colour takes the arm for the object unless the tracker is told which pixels are the robot's."""
+    found = {}
+    for told in (False, True):
+        track = _start()
+        image, _ = _frame((80, 60))
+        for _ in range(2):
+            track.step(image)
+        gone = TABLE.astype(np.uint8)
+        for _ in range(2):  # carried out of sight at once: nothing of it is left to follow
+            assert not track.step(gone)[0].any()
+        arm = _disc((98, 64), radius=13)
+        image = TABLE.copy()
+        image[arm] = RED  # then the arm, in the disc's colours, beside its old place
+        for _ in range(4):
+            mask, _ = track.step(image.astype(np.uint8), robot=arm if told else None)
+        found[told] = mask
+    assert (found[False] & _disc((98, 64), radius=13)).any(), "without the robot mask the arm is taken (the case)"
+    assert not found[True].any()

@@ -25,7 +25,7 @@ _sym_db = _symbol_database.Default()
 from . import common_pb2 as dexgrasp_dot_v1_dot_common__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1c\x64\x65xgrasp/v1/perception.proto\x12\x0b\x64\x65xgrasp.v1\x1a\x18\x64\x65xgrasp/v1/common.proto\"\x84\x01\n\x0eSegmentRequest\x12!\n\x05image\x18\x01 \x01(\x0b\x32\x12.dexgrasp.v1.Image\x12\x1d\n\x03\x62ox\x18\x02 \x01(\x0b\x32\x10.dexgrasp.v1.Box\x12\x30\n\rmask_encoding\x18\x03 \x01(\x0e\x32\x19.dexgrasp.v1.MaskEncoding\"c\n\x0cSegmentReply\x12\x1f\n\x04mask\x18\x01 \x01(\x0b\x32\x11.dexgrasp.v1.Mask\x12\r\n\x05score\x18\x02 \x01(\x02\x12\x0f\n\x07\x62\x61\x63kend\x18\x03 \x01(\t\x12\x12\n\nlatency_ms\x18\x04 \x01(\x01\"\xb7\x01\n\x14StartTrackingRequest\x12!\n\x05image\x18\x01 \x01(\x0b\x32\x12.dexgrasp.v1.Image\x12!\n\x04mask\x18\x02 \x01(\x0b\x32\x11.dexgrasp.v1.MaskH\x00\x12\x1f\n\x03\x62ox\x18\x03 \x01(\x0b\x32\x10.dexgrasp.v1.BoxH\x00\x12\x30\n\rmask_encoding\x18\x04 \x01(\x0e\x32\x19.dexgrasp.v1.MaskEncodingB\x06\n\x04init\"~\n\x13StepTrackingRequest\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12!\n\x05image\x18\x02 \x01(\x0b\x32\x12.dexgrasp.v1.Image\x12\x30\n\rmask_encoding\x18\x03 \x01(\x0e\x32\x19.dexgrasp.v1.MaskEncoding\"\x81\x01\n\rTrackingReply\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x1f\n\x04mask\x18\x02 \x01(\x0b\x32\x11.dexgrasp.v1.Mask\x12\x12\n\nconfidence\x18\x03 \x01(\x02\x12\x13\n\x0b\x66rame_index\x18\x04 \x01(\x04\x12\x12\n\nlatency_ms\x18\x05 \x01(\x01\")\n\x13StopTrackingRequest\x12\x12\n\nsession_id\x18\x01 \x01(\t\"\x13\n\x11StopTrackingReply2\xc6\x02\n\x11PerceptionService\x12\x41\n\x07Segment\x12\x1b.dexgrasp.v1.SegmentRequest\x1a\x19.dexgrasp.v1.SegmentReply\x12N\n\rStartTracking\x12!.dexgrasp.v1.StartTrackingRequest\x1a\x1a.dexgrasp.v1.TrackingReply\x12L\n\x0cStepTracking\x12 .dexgrasp.v1.StepTrackingRequest\x1a\x1a.dexgrasp.v1.TrackingReply\x12P\n\x0cStopTracking\x12 .dexgrasp.v1.StopTrackingRequest\x1a\x1e.dexgrasp.v1.StopTrackingReplyb\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1c\x64\x65xgrasp/v1/perception.proto\x12\x0b\x64\x65xgrasp.v1\x1a\x18\x64\x65xgrasp/v1/common.proto\"\x84\x01\n\x0eSegmentRequest\x12!\n\x05image\x18\x01 \x01(\x0b\x32\x12.dexgrasp.v1.Image\x12\x1d\n\x03\x62ox\x18\x02 \x01(\x0b\x32\x10.dexgrasp.v1.Box\x12\x30\n\rmask_encoding\x18\x03 \x01(\x0e\x32\x19.dexgrasp.v1.MaskEncoding\"c\n\x0cSegmentReply\x12\x1f\n\x04mask\x18\x01 \x01(\x0b\x32\x11.dexgrasp.v1.Mask\x12\r\n\x05score\x18\x02 \x01(\x02\x12\x0f\n\x07\x62\x61\x63kend\x18\x03 \x01(\t\x12\x12\n\nlatency_ms\x18\x04 \x01(\x01\"\xb7\x01\n\x14StartTrackingRequest\x12!\n\x05image\x18\x01 \x01(\x0b\x32\x12.dexgrasp.v1.Image\x12!\n\x04mask\x18\x02 \x01(\x0b\x32\x11.dexgrasp.v1.MaskH\x00\x12\x1f\n\x03\x62ox\x18\x03 \x01(\x0b\x32\x10.dexgrasp.v1.BoxH\x00\x12\x30\n\rmask_encoding\x18\x04 \x01(\x0e\x32\x19.dexgrasp.v1.MaskEncodingB\x06\n\x04init\"\xa5\x01\n\x13StepTrackingRequest\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12!\n\x05image\x18\x02 \x01(\x0b\x32\x12.dexgrasp.v1.Image\x12\x30\n\rmask_encoding\x18\x03 \x01(\x0e\x32\x19.dexgrasp.v1.MaskEncoding\x12%\n\nrobot_mask\x18\x04 \x01(\x0b\x32\x11.dexgrasp.v1.Mask\"\x81\x01\n\rTrackingReply\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x1f\n\x04mask\x18\x02 \x01(\x0b\x32\x11.dexgrasp.v1.Mask\x12\x12\n\nconfidence\x18\x03 \x01(\x02\x12\x13\n\x0b\x66rame_index\x18\x04 \x01(\x04\x12\x12\n\nlatency_ms\x18\x05 \x01(\x01\")\n\x13StopTrackingRequest\x12\x12\n\nsession_id\x18\x01 \x01(\t\"\x13\n\x11StopTrackingReply2\xc6\x02\n\x11PerceptionService\x12\x41\n\x07Segment\x12\x1b.dexgrasp.v1.SegmentRequest\x1a\x19.dexgrasp.v1.SegmentReply\x12N\n\rStartTracking\x12!.dexgrasp.v1.StartTrackingRequest\x1a\x1a.dexgrasp.v1.TrackingReply\x12L\n\x0cStepTracking\x12 .dexgrasp.v1.StepTrackingRequest\x1a\x1a.dexgrasp.v1.TrackingReply\x12P\n\x0cStopTracking\x12 .dexgrasp.v1.StopTrackingRequest\x1a\x1e.dexgrasp.v1.StopTrackingReplyb\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -38,14 +38,14 @@ if not _descriptor._USE_C_DESCRIPTORS:
   _globals['_SEGMENTREPLY']._serialized_end=305
   _globals['_STARTTRACKINGREQUEST']._serialized_start=308
   _globals['_STARTTRACKINGREQUEST']._serialized_end=491
-  _globals['_STEPTRACKINGREQUEST']._serialized_start=493
-  _globals['_STEPTRACKINGREQUEST']._serialized_end=619
-  _globals['_TRACKINGREPLY']._serialized_start=622
-  _globals['_TRACKINGREPLY']._serialized_end=751
-  _globals['_STOPTRACKINGREQUEST']._serialized_start=753
-  _globals['_STOPTRACKINGREQUEST']._serialized_end=794
-  _globals['_STOPTRACKINGREPLY']._serialized_start=796
-  _globals['_STOPTRACKINGREPLY']._serialized_end=815
-  _globals['_PERCEPTIONSERVICE']._serialized_start=818
-  _globals['_PERCEPTIONSERVICE']._serialized_end=1144
+  _globals['_STEPTRACKINGREQUEST']._serialized_start=494
+  _globals['_STEPTRACKINGREQUEST']._serialized_end=659
+  _globals['_TRACKINGREPLY']._serialized_start=662
+  _globals['_TRACKINGREPLY']._serialized_end=791
+  _globals['_STOPTRACKINGREQUEST']._serialized_start=793
+  _globals['_STOPTRACKINGREQUEST']._serialized_end=834
+  _globals['_STOPTRACKINGREPLY']._serialized_start=836
+  _globals['_STOPTRACKINGREPLY']._serialized_end=855
+  _globals['_PERCEPTIONSERVICE']._serialized_start=858
+  _globals['_PERCEPTIONSERVICE']._serialized_end=1184
 # @@protoc_insertion_point(module_scope)

@@ -41,14 +41,16 @@ class StartTrackingRequest(_message.Message):
     def __init__(self, image: _Optional[_Union[_common_pb2.Image, _Mapping]] = ..., mask: _Optional[_Union[_common_pb2.Mask, _Mapping]] = ..., box: _Optional[_Union[_common_pb2.Box, _Mapping]] = ..., mask_encoding: _Optional[_Union[_common_pb2.MaskEncoding, str]] = ...) -> None: ...
 
 class StepTrackingRequest(_message.Message):
-    __slots__ = ("session_id", "image", "mask_encoding")
+    __slots__ = ("session_id", "image", "mask_encoding", "robot_mask")
     SESSION_ID_FIELD_NUMBER: _ClassVar[int]
     IMAGE_FIELD_NUMBER: _ClassVar[int]
     MASK_ENCODING_FIELD_NUMBER: _ClassVar[int]
+    ROBOT_MASK_FIELD_NUMBER: _ClassVar[int]
     session_id: str
     image: _common_pb2.Image
     mask_encoding: _common_pb2.MaskEncoding
-    def __init__(self, session_id: _Optional[str] = ..., image: _Optional[_Union[_common_pb2.Image, _Mapping]] = ..., mask_encoding: _Optional[_Union[_common_pb2.MaskEncoding, str]] = ...) -> None: ...
+    robot_mask: _common_pb2.Mask
+    def __init__(self, session_id: _Optional[str] = ..., image: _Optional[_Union[_common_pb2.Image, _Mapping]] = ..., mask_encoding: _Optional[_Union[_common_pb2.MaskEncoding, str]] = ..., robot_mask: _Optional[_Union[_common_pb2.Mask, _Mapping]] = ...) -> None: ...
 
 class TrackingReply(_message.Message):
     __slots__ = ("session_id", "mask", "confidence", "frame_index", "latency_ms")
