@@ -24,6 +24,8 @@ The colour model's background learns the ring around the object and, under a ste
 what came in (the arm and hand): the object is judged against that one, so a white lid is not "table".
 Confidence is the mean colour posterior inside the mask times the visible fraction of the first-frame area.
 Frames are scaled by one exposure gain fixed at the first frame, so dim scenes keep the contrast these tests need.
+Told where the robot is seen, the tracker never takes those pixels for the object at rest or re-detects it there,
+and leaves them out of its answer (the track keeps its whole estimate, the part behind the fingers included).
 """
 
 from __future__ import annotations
@@ -201,6 +203,8 @@ class ClassicalTrack:
                    if steady_light and confidence >= t.arrivals_confidence else None)
         self.model.update(bins, believed, self._ring(inside), foreground_rate=t.foreground_rate,
                           background_rate=t.background_rate, arrived=arrived)
+        if robot is not None:  # the answer is what is seen of it; the track keeps following its whole estimate
+            mask = mask & ~robot
         return mask, confidence
 
     def _unchanged_since_rest(self, image: np.ndarray) -> np.ndarray | None:
