@@ -201,6 +201,8 @@ class ClassicalTrack:
         # Not from an unsure frame: then the object itself may be what "came in" (pushed to a new place).
         arrived = (~unchanged[y1:y2, x1:x2] & ~(cv2.dilate(inside.astype(np.uint8), disk(2)) > 0)
                    if steady_light and confidence >= t.arrivals_confidence else None)
+        if robot is not None and arrived is not None:
+            arrived = arrived | robot[y1:y2, x1:x2]
         self.model.update(bins, believed, self._ring(inside), foreground_rate=t.foreground_rate,
                           background_rate=t.background_rate, arrived=arrived)
         if robot is not None:  # the answer is what is seen of it; the track keeps following its whole estimate
