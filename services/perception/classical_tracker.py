@@ -25,7 +25,8 @@ what came in (the arm and hand): the object is judged against that one, so a whi
 Confidence is the mean colour posterior inside the mask times the visible fraction of the first-frame area.
 Frames are scaled by one exposure gain fixed at the first frame, so dim scenes keep the contrast these tests need.
 Told where the robot is seen, the tracker never takes those pixels for the object at rest or re-detects it there,
-and leaves them out of its answer (the track keeps its whole estimate, the part behind the fingers included).
+may re-detect a moving object (carried in the hand), and leaves them out of its answer (the track keeps its whole
+estimate, the part behind the fingers included).
 """
 
 from __future__ import annotations
@@ -172,8 +173,10 @@ class ClassicalTrack:
                                 motion, sure_background=scenery | self._outside_rest())
         if found is None and not (self.resting and steady_light):
             motion = None
-            steady = _same(image, previous, t.changed_level) if previous is not None else None
-            found = self._redetect(image, band, scenery, steady)  # the moving arm is not the object waiting
+            # The moving arm is not the object waiting — unless where the arm is is known: then a moving region
+            # of the object's colours is the object, carried in the hand.
+            steady = (_same(image, previous, t.changed_level) if previous is not None and robot is None else None)
+            found = self._redetect(image, band, scenery, steady)
             if found is not None:
                 self.resting = False
         if found is None:

@@ -141,3 +141,24 @@ def test_told_where_the_robot_is_a_lost_object_is_not_found_on_the_arm():
         found[told] = mask
     assert (found[False] & _disc((98, 64), radius=13)).any(), "without the robot mask the arm is taken (the case)"
     assert not found[True].any()
+
+
+def test_told_where_the_robot_is_a_lost_object_is_found_again_while_it_is_carried():
+    """Hidden by the arm, then lifted with it into view: while it moves, only a tracker that knows which
+    moving pixels are the arm's can take the moving region of the object's colours for the object."""
+    found = {}
+    for told in (False, True):
+        track = _start()
+        cover = _bar(50, 110, 20, 100)
+        image, _ = _frame((80, 60), arm=cover)
+        for _ in range(2):  # the hand closed over it: hidden
+            assert not track.step(image, robot=cover if told else None)[0].any()
+        ious = []
+        for k in range(1, 4):  # lifted out of the hand's cover fast (25 px a frame), the hand below it
+            hand = _bar(50, 110, 100 - 25 * k + 14, 115)
+            image, truth = _frame((80, 100 - 25 * k), arm=hand)
+            mask, _ = track.step(image, robot=hand if told else None)
+            ious.append(iou(mask, truth))
+        found[told] = ious
+    assert min(found[True]) > 0.8, found
+    assert np.mean(found[False]) < 0.5, "without the robot mask the carried object is lost (the case)"
