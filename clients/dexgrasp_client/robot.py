@@ -6,7 +6,7 @@ cannot tell a local driver from a remote one.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Iterator, Protocol
 
 import numpy as np
@@ -175,9 +175,9 @@ class RobotAPI(Protocol):
     """What a robot driver offers, locally or over gRPC."""
 
     def describe(self) -> RobotDescription: ...
-    def observe(self, include_images: bool = True) -> Observation: ...
+    def observe(self, include_images: bool = True, include_robot_mask: bool = False) -> Observation: ...
     def stream_observations(self, rate_hz: float = 0.0, include_images: bool = True,
-                            max_count: int = 0) -> Iterator[Observation]: ...
+                            max_count: int = 0, include_robot_mask: bool = False) -> Iterator[Observation]: ...
     def acquire_control(self, client_name: str, watchdog_s: float = 0.0) -> ControlLease: ...
     def release_control(self, lease_id: str) -> None: ...
     def execute_chunk(self, lease_id: str, actions: np.ndarray, max_steps: int = 0,
@@ -204,14 +204,16 @@ class RobotClient:
     def describe(self) -> RobotDescription:
         return RobotDescription.from_proto(self._call(self._stub.Describe, pb.DescribeRobotRequest(), idempotent=True))
 
-    def observe(self, include_images: bool = True) -> Observation:
+    def observe(self, include_images: bool = True, include_robot_mask: bool = False) -> Observation:
         msg = self._call(self._stub.Observe, pb.ObserveRequest(include_images=include_images,
+                                                               include_robot_mask=include_robot_mask,
                                                                encoding=self._encoding), idempotent=True)
         return Observation.from_proto(msg)
 
     def stream_observations(self, rate_hz: float = 0.0, include_images: bool = True,
-                            max_count: int = 0) -> Iterator[Observation]:
+                            max_count: int = 0, include_robot_mask: bool = False) -> Iterator[Observation]:
         request = pb.StreamObservationsRequest(rate_hz=rate_hz, include_images=include_images,
+                                               include_robot_mask=include_robot_mask,
                                                encoding=self._encoding, max_count=max_count)
         for msg in self._call.stream(self._stub.StreamObservations, request):
             yield Observation.from_proto(msg)

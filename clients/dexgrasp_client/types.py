@@ -20,6 +20,7 @@ class Observation:
     capture_time: float  # [s] wall clock (realtime) or sim time (lockstep)
     head: np.ndarray | None = None  # H×W×3 uint8
     wrist: np.ndarray | None = None  # H×W×3 uint8
+    head_robot_mask: np.ndarray | None = None  # bool H×W: where the robot itself is seen in head, when asked
     observation_id: str = field(default_factory=lambda: uuid.uuid4().hex[:16])
 
     def to_proto(self, encoding: int = pb.IMAGE_ENCODING_RGB8) -> pb.Observation:
@@ -30,6 +31,8 @@ class Observation:
             image = getattr(self, name)
             if image is not None:
                 getattr(msg, name).CopyFrom(codec.encode_image(image, name, self.capture_time, encoding))
+        if self.head_robot_mask is not None:
+            msg.head_robot_mask.CopyFrom(codec.encode_mask(self.head_robot_mask, pb.MASK_ENCODING_RLE))
         return msg
 
     @classmethod
@@ -44,8 +47,13 @@ class Observation:
                 images[name] = codec.decode_image(getattr(msg, name), f"observation.{name}", expect_size=size)
             elif require_images:
                 raise InvalidArgument(f"observation.{name}: missing image")
+        robot = None
+        if msg.HasField("head_robot_mask"):
+            size = (image_sizes or {}).get("head")
+            robot = codec.decode_mask(msg.head_robot_mask, "observation.head_robot_mask", expect_size=size)
         return cls(state=state, capture_time=codec.from_timestamp(msg.capture_time), head=images.get("head"),
-                   wrist=images.get("wrist"), observation_id=msg.observation_id or uuid.uuid4().hex[:16])
+                   wrist=images.get("wrist"), head_robot_mask=robot,
+                   observation_id=msg.observation_id or uuid.uuid4().hex[:16])
 
 
 @dataclass

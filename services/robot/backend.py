@@ -19,7 +19,8 @@ class RobotBackend(Protocol):
     def state(self) -> np.ndarray:
         """Measured joint values [dof] in robot order and units."""
 
-    def observe(self, include_images: bool) -> Observation: ...
+    def observe(self, include_images: bool, include_robot_mask: bool = False) -> Observation:
+        """State, and with `include_images` the camera frames (and, asked, where the robot sees itself in head)."""
 
     def step(self, target: np.ndarray) -> None:
         """Tracks `target` (already clamped by the driver) for one control period."""

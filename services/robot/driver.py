@@ -85,21 +85,21 @@ class RobotDriver:
                            estop_reason=self._estop or "", controller=lease.client_name if lease else "",
                            holding=self._holding)
 
-    def observe(self, include_images: bool = True) -> Observation:
+    def observe(self, include_images: bool = True, include_robot_mask: bool = False) -> Observation:
         with self._lock:
-            obs = self._backend.observe(include_images)
+            obs = self._backend.observe(include_images, include_robot_mask)
         if self._clock == "realtime":
             obs.capture_time = time.time()
         return obs
 
     def stream_observations(self, rate_hz: float = 0.0, include_images: bool = True,
-                            max_count: int = 0) -> Iterator[Observation]:
+                            max_count: int = 0, include_robot_mask: bool = False) -> Iterator[Observation]:
         if rate_hz < 0 or rate_hz > 1000:
             raise InvalidArgument(f"rate_hz {rate_hz} outside 0..1000 (0 means the control rate)")
         period = 1.0 / rate_hz if rate_hz else self._period
         count, next_t = 0, time.monotonic()
         while not self._closed.is_set() and (max_count == 0 or count < max_count):
-            yield self.observe(include_images)
+            yield self.observe(include_images, include_robot_mask)
             count += 1
             next_t += period
             time.sleep(max(0.0, next_t - time.monotonic()))

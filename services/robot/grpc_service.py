@@ -22,10 +22,11 @@ class RobotServicer(robot_pb2_grpc.RobotServiceServicer):
         return self.driver.describe().to_proto()
 
     def Observe(self, request, context):
-        return self.driver.observe(request.include_images).to_proto(request.encoding)
+        return self.driver.observe(request.include_images, request.include_robot_mask).to_proto(request.encoding)
 
     def StreamObservations(self, request, context):
-        for obs in self.driver.stream_observations(request.rate_hz, request.include_images, request.max_count):
+        for obs in self.driver.stream_observations(request.rate_hz, request.include_images, request.max_count,
+                                                   request.include_robot_mask):
             if not context.is_active():
                 return
             yield obs.to_proto(request.encoding)

@@ -41,12 +41,13 @@ class SimBackend:
     def state(self) -> np.ndarray:
         return self.emulator.state()
 
-    def observe(self, include_images: bool) -> Observation:
+    def observe(self, include_images: bool, include_robot_mask: bool = False) -> Observation:
         emu = self.emulator
         if not include_images:
             return Observation(state=emu.state(), capture_time=emu.sim_time)
         return Observation(state=emu.state(), capture_time=emu.sim_time, head=emu.render("head"),
-                           wrist=emu.render("wrist"))
+                           wrist=emu.render("wrist"),
+                           head_robot_mask=emu.robot_mask("head") if include_robot_mask else None)
 
     def step(self, target: np.ndarray) -> None:
         self.emulator.step(target)

@@ -72,6 +72,17 @@ def test_observe_returns_rgb_frames_and_state(robot):
     assert obs.wrist.shape == (120, 160, 3)
     assert obs.state.shape == (ROBOT.dof,) and np.isfinite(obs.state).all()
     assert robot.observe(include_images=False).head is None
+    assert obs.head_robot_mask is None  # only when asked for
+
+
+def test_observe_can_say_where_the_robot_itself_is_seen(robot):
+    obs = robot.observe(include_robot_mask=True)
+    mask = obs.head_robot_mask
+    assert mask.shape == obs.head.shape[:2] and mask.dtype == bool
+    # The parked arm is in the head camera's view, and is not all of it.
+    assert 0 < mask.mean() < 0.5
+    (streamed,) = list(robot.stream_observations(max_count=1, include_robot_mask=True))
+    assert np.array_equal(streamed.head_robot_mask, mask)
 
 
 def test_motion_needs_the_control_lease(robot):

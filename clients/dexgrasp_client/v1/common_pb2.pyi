@@ -142,15 +142,17 @@ class ActionChunk(_message.Message):
     def __init__(self, actions: _Optional[_Union[Tensor, _Mapping]] = ..., step_period_s: _Optional[float] = ..., observation_id: _Optional[str] = ..., reference_time: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., timing: _Optional[_Union[Timing, _Mapping]] = ..., model_id: _Optional[str] = ...) -> None: ...
 
 class Observation(_message.Message):
-    __slots__ = ("observation_id", "head", "wrist", "state", "capture_time")
+    __slots__ = ("observation_id", "head", "wrist", "state", "capture_time", "head_robot_mask")
     OBSERVATION_ID_FIELD_NUMBER: _ClassVar[int]
     HEAD_FIELD_NUMBER: _ClassVar[int]
     WRIST_FIELD_NUMBER: _ClassVar[int]
     STATE_FIELD_NUMBER: _ClassVar[int]
     CAPTURE_TIME_FIELD_NUMBER: _ClassVar[int]
+    HEAD_ROBOT_MASK_FIELD_NUMBER: _ClassVar[int]
     observation_id: str
     head: Image
     wrist: Image
     state: RobotState
     capture_time: _timestamp_pb2.Timestamp
-    def __init__(self, observation_id: _Optional[str] = ..., head: _Optional[_Union[Image, _Mapping]] = ..., wrist: _Optional[_Union[Image, _Mapping]] = ..., state: _Optional[_Union[RobotState, _Mapping]] = ..., capture_time: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ...) -> None: ...
+    head_robot_mask: Mask
+    def __init__(self, observation_id: _Optional[str] = ..., head: _Optional[_Union[Image, _Mapping]] = ..., wrist: _Optional[_Union[Image, _Mapping]] = ..., state: _Optional[_Union[RobotState, _Mapping]] = ..., capture_time: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., head_robot_mask: _Optional[_Union[Mask, _Mapping]] = ...) -> None: ...

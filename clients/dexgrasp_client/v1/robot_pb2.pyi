@@ -68,24 +68,28 @@ class RobotDescription(_message.Message):
     def __init__(self, name: _Optional[str] = ..., joints: _Optional[_Iterable[_Union[JointInfo, _Mapping]]] = ..., cameras: _Optional[_Iterable[_Union[CameraInfo, _Mapping]]] = ..., control_hz: _Optional[float] = ..., home: _Optional[_Iterable[float]] = ..., clock: _Optional[str] = ..., scene_id: _Optional[str] = ..., estopped: _Optional[bool] = ..., estop_reason: _Optional[str] = ..., controller: _Optional[str] = ..., holding: _Optional[bool] = ...) -> None: ...
 
 class ObserveRequest(_message.Message):
-    __slots__ = ("include_images", "encoding")
+    __slots__ = ("include_images", "encoding", "include_robot_mask")
     INCLUDE_IMAGES_FIELD_NUMBER: _ClassVar[int]
     ENCODING_FIELD_NUMBER: _ClassVar[int]
+    INCLUDE_ROBOT_MASK_FIELD_NUMBER: _ClassVar[int]
     include_images: bool
     encoding: _common_pb2.ImageEncoding
-    def __init__(self, include_images: _Optional[bool] = ..., encoding: _Optional[_Union[_common_pb2.ImageEncoding, str]] = ...) -> None: ...
+    include_robot_mask: bool
+    def __init__(self, include_images: _Optional[bool] = ..., encoding: _Optional[_Union[_common_pb2.ImageEncoding, str]] = ..., include_robot_mask: _Optional[bool] = ...) -> None: ...
 
 class StreamObservationsRequest(_message.Message):
-    __slots__ = ("rate_hz", "include_images", "encoding", "max_count")
+    __slots__ = ("rate_hz", "include_images", "encoding", "max_count", "include_robot_mask")
     RATE_HZ_FIELD_NUMBER: _ClassVar[int]
     INCLUDE_IMAGES_FIELD_NUMBER: _ClassVar[int]
     ENCODING_FIELD_NUMBER: _ClassVar[int]
     MAX_COUNT_FIELD_NUMBER: _ClassVar[int]
+    INCLUDE_ROBOT_MASK_FIELD_NUMBER: _ClassVar[int]
     rate_hz: float
     include_images: bool
     encoding: _common_pb2.ImageEncoding
     max_count: int
-    def __init__(self, rate_hz: _Optional[float] = ..., include_images: _Optional[bool] = ..., encoding: _Optional[_Union[_common_pb2.ImageEncoding, str]] = ..., max_count: _Optional[int] = ...) -> None: ...
+    include_robot_mask: bool
+    def __init__(self, rate_hz: _Optional[float] = ..., include_images: _Optional[bool] = ..., encoding: _Optional[_Union[_common_pb2.ImageEncoding, str]] = ..., max_count: _Optional[int] = ..., include_robot_mask: _Optional[bool] = ...) -> None: ...
 
 class ExecuteChunkRequest(_message.Message):
     __slots__ = ("lease_id", "actions", "max_steps", "return_observation")
