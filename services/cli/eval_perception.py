@@ -41,7 +41,8 @@ def _run(args: argparse.Namespace) -> int:
         api = service.client(args.target)
     segmented = scenes if args.segment_scenes < 0 else scenes[: args.segment_scenes]
     try:
-        segmentation = evaluation.evaluate_segmentation(api, evaluation.segmentation_items(segmented, size))
+        segmentation = evaluation.evaluate_segmentation(api, evaluation.segmentation_items(segmented, size),
+                                                        looseness=args.box_looseness, seed=args.seed)
         tracking = []
         for k, scene in enumerate(islice(scenes, args.episodes)):
             record = dict(disturb=k < args.disturbed, camera_size=size)
@@ -54,7 +55,7 @@ def _run(args: argparse.Namespace) -> int:
         api.close()
     aggregated = evaluation.aggregate(segmentation, tracking)
     report = dict(split=args.split, scenes_file=args.scenes, count=len(scenes), seed=args.seed, size=list(size),
-                  target=args.target, backends=overrides, robot_masks=args.robot_masks, aggregated=aggregated,
+                  target=args.target, backends=overrides, robot_masks=args.robot_masks, box_looseness=args.box_looseness, aggregated=aggregated,
                   per_item=dict(segmentation=segmentation, tracking=tracking))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(report, indent=1))
@@ -74,6 +75,9 @@ def register(eval_subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--segment-scenes", type=int, default=-1,
                    help="scenes whose every visible object is segmented (-1: all, 0: skip segmentation)")
+    p.add_argument("--box-looseness", dest="box_looseness", type=float, default=0.0,
+                   help="segment from boxes whose sides move outwards by up to this share of the box's size "
+                        "(0: the ground truth's tight box), as a planner's looser box would")
     p.add_argument("--episodes", type=int, default=0, help="recorded grasp episodes to track (the first scenes)")
     p.add_argument("--disturbed", type=int, default=0, help="of those, how many move the target mid-approach")
     p.add_argument("--recordings", help="keep the recorded episodes in this directory and reuse them when the same "

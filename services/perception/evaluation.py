@@ -66,10 +66,24 @@ def segmentation_items(scenes: Iterable, camera_size: tuple[int, int] | None = N
                     yield SegmentationItem(scene.id, condition(scene), name, image, mask)
 
 
-def evaluate_segmentation(api: PerceptionAPI, items: Iterable[SegmentationItem]) -> list[dict]:
+def loosened(box: np.ndarray, looseness: float, rng: np.random.Generator, size: tuple[int, int]) -> np.ndarray:
+    """The box with each side moved outwards by a uniform share in [0, looseness] of the box's width or height,
+    clipped to the image (w, h): a planner's box is rarely the segmentation's tight one."""
+    w, h = box[2] - box[0], box[3] - box[1]
+    grow = rng.uniform(0.0, looseness, 4) * np.array([w, h, w, h])
+    out = box + grow * np.array([-1.0, -1.0, 1.0, 1.0])
+    return np.clip(out, 0, [size[0], size[1], size[0], size[1]])
+
+
+def evaluate_segmentation(api: PerceptionAPI, items: Iterable[SegmentationItem], *, looseness: float = 0.0,
+                          seed: int = 0) -> list[dict]:
+    """`segment` from each object's tight box, or from a box loosened by up to `looseness` per side."""
     rows = []
+    rng = np.random.default_rng(seed)
     for item in items:
         box = mask_box(item.mask)
+        if looseness > 0:
+            box = loosened(np.asarray(box, dtype=np.float64), looseness, rng, item.mask.shape[::-1])
         start = time.perf_counter()
         result = api.segment(item.image, box)
         ms = (time.perf_counter() - start) * 1e3

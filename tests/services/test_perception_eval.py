@@ -76,3 +76,17 @@ def test_recorded_episodes_are_kept_and_read_back_unchanged(tmp_path, monkeypatc
     with pytest.raises(AssertionError, match="recorded again"):
         evaluation.cached_episode(tmp_path, scene, 6, disturb=True, camera_size=(160, 120))
     assert list(tmp_path.glob("*.npz")) == [kept]
+
+
+def test_a_loosened_box_contains_the_tight_one_and_stays_in_the_image():
+    import numpy as np
+
+    from services.perception.evaluation import loosened
+
+    rng = np.random.default_rng(0)
+    tight = np.array([10.0, 20.0, 50.0, 40.0])
+    boxes = np.array([loosened(tight, 0.3, rng, (56, 60)) for _ in range(200)])
+    assert (boxes[:, :2] <= tight[:2]).all() and (boxes[:, 2:] >= tight[2:]).all()
+    assert (boxes >= 0).all() and (boxes[:, 2] <= 56).all() and (boxes[:, 3] <= 60).all()
+    # Up to 30 % of the width (40 px) per side: the left edge moves by 0..12 px, about 6 on average.
+    assert 4.5 < np.mean(tight[0] - boxes[:, 0]) < 7.5 and np.max(tight[0] - boxes[:, 0]) <= 12.0
