@@ -128,8 +128,8 @@ class ControllerPolicyFactory:
 
     `controller` is "local" (the checkpoint loaded in-process) or a served controller's grpc://HOST:PORT;
     `masks` "ground-truth", "perception" or "perception+robot" (the tracker also told where the robot is seen),
-    whose tracker is `perception`: "local" (the perception service's
-    core with its default backends, in-process) or grpc://HOST:PORT.
+    whose tracker is `perception`: "local" (the perception service's core with its default backends,
+    in-process) or grpc://HOST:PORT.
     """
 
     controller: str = LOCAL

@@ -200,8 +200,8 @@ class ClassicalTrack:
         # Only colours already believed to be the object reinforce it, so a leak onto the hand cannot grow.
         believed = inside & (posterior > 0.5) if confidence >= t.confident else None
         # What came in — the arm and hand, their shadows — is learnt anywhere in the window, so that its colours
-        # are known before it covers the object or holds it.
-        # Not from an unsure frame: then the object itself may be what "came in" (pushed to a new place).
+        # are known before it covers the object or holds it; not from an unsure frame, where the object itself
+        # may be what "came in" (pushed to a new place).
         arrived = (~unchanged[y1:y2, x1:x2] & ~(cv2.dilate(inside.astype(np.uint8), disk(2)) > 0)
                    if steady_light and confidence >= t.arrivals_confidence else None)
         if robot is not None and arrived is not None:
