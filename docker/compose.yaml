@@ -104,3 +104,31 @@ services:
       interval: 5s
       timeout: 3s
       retries: 30
+
+  orchestrator:
+    <<: *dexgrasp
+    command: ["orchestrator"]
+    ports: ["50056:50056", "8056:8056"]
+    depends_on:
+      redis: {condition: service_healthy}
+      robot: {condition: service_healthy}
+      planner: {condition: service_healthy}
+      perception: {condition: service_healthy}
+      controller: {condition: service_healthy}
+    environment:
+      DEXGRASP_ORCHESTRATOR_HOST: 0.0.0.0
+      DEXGRASP_ORCHESTRATOR_GRPC_PORT: "50056"
+      DEXGRASP_ORCHESTRATOR_HTTP_PORT: "8056"
+      DEXGRASP_ORCHESTRATOR_AUTH_TOKEN: ${DEXGRASP_TOKEN:?set DEXGRASP_TOKEN}
+      DEXGRASP_ORCHESTRATOR_DEPENDENCY_TOKEN: ${DEXGRASP_TOKEN:?set DEXGRASP_TOKEN}
+      DEXGRASP_ORCHESTRATOR_ROBOT: grpc://robot:50051
+      DEXGRASP_ORCHESTRATOR_PLANNER: grpc://planner:50052
+      DEXGRASP_ORCHESTRATOR_PERCEPTION: grpc://perception:50053
+      DEXGRASP_ORCHESTRATOR_CONTROLLER: grpc://controller:50055
+      # Tasks and their events in Redis: they survive a restart of the orchestrator.
+      DEXGRASP_ORCHESTRATOR_STORE: redis://redis:6379/0
+    healthcheck:
+      test: ["CMD", "python", "-m", "services.cli.main", "status", "--only", "orchestrator", "--address", "127.0.0.1:50056"]
+      interval: 5s
+      timeout: 3s
+      retries: 30

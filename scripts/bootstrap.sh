@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# Sets up a fresh machine for dexgrasp: system packages (Mesa for offscreen MuJoCo rendering), a virtual
+# Sets up a fresh machine for dexgrasp: system packages (Mesa for offscreen MuJoCo rendering, redis-server for
+# the orchestrator's shared task store and its tests), a virtual
 # environment in .venv with the CPU build of torch and the project in editable mode. Idempotent: a second
 # run only checks. Debian/Ubuntu; run as root or with sudo available.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-APT_PACKAGES=(libegl1 libegl-mesa0 libgl1-mesa-dri libglx-mesa0)
+APT_PACKAGES=(libegl1 libegl-mesa0 libgl1-mesa-dri libglx-mesa0 redis-server)
 missing=()
 for pkg in "${APT_PACKAGES[@]}"; do
   dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")

@@ -35,6 +35,8 @@ SERVICES: dict[str, ServiceEntry] = {
         ServiceEntry("perception", "services.perception.service"),
         ServiceEntry("features", "services.features.service"),
         ServiceEntry("controller", "services.controller.service"),
+        ServiceEntry("orchestrator", "services.orchestrator.service",
+                     depends_on=("robot", "planner", "perception", "controller")),
     )
 }
 

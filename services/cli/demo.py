@@ -1,22 +1,26 @@
-"""`dexgrasp demo`: the stack's robot driver grasping an unseen object in the emulator, end to end over gRPC.
+"""`dexgrasp demo`: the whole stack grasping in the emulator on the offline defaults, every part its own process.
 
-Until the planner, perception and controller services land, the policy is the scripted expert: it plans on
-a private copy of the scene (same scene, same seed; lockstep physics is deterministic) and the demo streams
-its actions to the robot service in receding-horizon chunks of 6, exactly as a controller client would,
-records the head camera to an MP4, checks the grasp against the emulator's ground truth and places the
-object. The output directory gets `head.mp4` and `summary.json`.
+The robot driver (MuJoCo emulator), planner (embedded), perception (classical), controller (the shipped
+checkpoint) and orchestrator start as services on loopback, as `dexgrasp up` starts them. The demo loads an
+unseen-objects clutter scene into the robot, POSTs a prompt to the orchestrator's HTTP API and prints the
+task's events as they stream back (Server-Sent Events), while it records the head camera. Afterwards it reads
+the emulator's ground truth, so the summary says whether the target really was carried away from where it
+stood — the check the planner's own verification cannot make. The output directory gets `head.mp4`, `events.jsonl` and
+`summary.json`; the exit code is 0 when the task succeeded and the target was carried away.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import threading
 import time
 from pathlib import Path
 
 import numpy as np
 
-CHUNK = 6  # actions executed per chunk, the paper's receding horizon
+REMOVED_M = 0.15  # a target carried away ends this far from where it stood; a push moves it a few cm
+FRAME_PERIOD_S = 0.2  # the video's sampling of the head camera (wall clock)
 
 
 def _write_video(frames: list[np.ndarray], path: Path, fps: float) -> None:
@@ -29,58 +33,91 @@ def _write_video(frames: list[np.ndarray], path: Path, fps: float) -> None:
     writer.release()
 
 
+def _record(robot, frames: list[np.ndarray], stop: threading.Event) -> None:
+    while not stop.wait(FRAME_PERIOD_S):
+        try:
+            frames.append(robot.observe().head)
+        except Exception:  # a frame missed is a frame missed; the task's outcome is read separately
+            pass
+
+
+def default_prompt(scene) -> str:
+    target = next(o for o in scene.objects if o.name == scene.target)
+    return f"grasp the {target.color_name} {target.category.replace('_', ' ')}"
+
+
 def run_demo(args: argparse.Namespace) -> int:
+    import httpx
+
     from dexgrasp_client.robot import RobotClient
-    from sim_robot.emulator import Emulator
-    from sim_robot.expert import run_episode
     from sim_robot.scene import scenes_to_data
     from sim_robot.splits import generate
-    from sim_robot.success import LIFT_HEIGHT
 
     from .stack import Stack
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     scene = generate(args.split, args.index + 1, args.seed)[args.index]
-    env = {"DEXGRASP_ROBOT_CLOCK": "realtime" if args.realtime else "lockstep", "DEXGRASP_ROBOT_LOG_LEVEL": "WARNING"}
-    stack = Stack(["robot"], env=env)
-    print(f"starting the robot service ({env['DEXGRASP_ROBOT_CLOCK']} clock) ...", flush=True)
+    prompt = args.prompt or default_prompt(scene)
+    env = {"DEXGRASP_ROBOT_CLOCK": "realtime" if args.realtime else "lockstep"}
+    for name in ("robot", "planner", "perception", "features", "controller", "orchestrator"):
+        env[f"DEXGRASP_{name.upper()}_LOG_LEVEL"] = "WARNING"
+    stack = Stack(["robot", "planner", "perception", "controller", "orchestrator"], env=env)
+    print(f"starting robot, planner, perception, controller and orchestrator ({env['DEXGRASP_ROBOT_CLOCK']} "
+          "clock) ...", flush=True)
+    t0 = time.monotonic()
     stack.start()
-    robot = RobotClient(f"grpc://{stack.children[0].address}")
+    addresses = {child.name: child for child in stack.children}
+    robot = RobotClient(f"grpc://{addresses['robot'].address}")
+    frames: list[np.ndarray] = []
+    stop = threading.Event()
+    recorder = threading.Thread(target=_record, args=(robot, frames, stop), daemon=True)
     try:
         loaded = robot.load_scene(json.dumps(scenes_to_data([scene])[0]), seed=args.seed)
-        print(f"scene {loaded.scene_id}: {len(loaded.object_names)} objects, target {scene.target!r}")
-        with Emulator(scene, seed=args.seed) as shadow:  # the expert's private copy, for planning only
-            plan = run_episode(shadow, scene.target, seed=args.seed, hold_seconds=0.0)
-        lease = robot.acquire_control("dexgrasp-demo")
-        frames, t0 = [loaded.observation.head], time.monotonic()
-        for start in range(0, len(plan.actions), CHUNK):
-            result = robot.execute_chunk(lease.lease_id, plan.actions[start:start + CHUNK], return_observation=True)
-            frames.append(result.observation.head)
+        start = robot.ground_truth().object(scene.target).position
+        print(f"stack up in {time.monotonic() - t0:.0f} s; scene {loaded.scene_id}: {len(loaded.object_names)} "
+              f"objects; prompt {prompt!r}", flush=True)
+        frames.append(loaded.observation.head)
+        recorder.start()
+        base = f"http://127.0.0.1:{addresses['orchestrator'].http_port}"
+        with httpx.Client(base_url=base, timeout=httpx.Timeout(30.0, read=None)) as http, \
+                open(out / "events.jsonl", "w") as log:
+            reply = http.post("/v1/tasks", json={"prompt": prompt, "max_grasps": args.max_grasps})
+            reply.raise_for_status()
+            task_id = reply.json()["task_id"]
+            with http.stream("GET", f"/v1/tasks/{task_id}/events") as stream:
+                for line in stream.iter_lines():
+                    if not line.startswith("data: "):
+                        continue
+                    event = json.loads(line[len("data: "):])
+                    log.write(json.dumps(event) + "\n")
+                    print(f"  [{event['sequence']:3d}] {event['kind']:<12} {event['message']}", flush=True)
+            task = http.get(f"/v1/tasks/{task_id}").json()
+        stop.set()
+        recorder.join()
         truth = robot.ground_truth().object(scene.target)
-        grasped = truth.in_hand and truth.height_above_table >= LIFT_HEIGHT
-        print(f"grasp {'succeeded' if grasped else 'failed'}: target {truth.height_above_table * 100:.1f} cm above "
-              f"the table, in hand: {truth.in_hand} ({len(plan.actions)} steps in {time.monotonic() - t0:.1f} s)")
-        if grasped:
-            frames.append(robot.place(lease.lease_id).head)
-        robot.release_control(lease.lease_id)
-        _write_video(frames, out / "head.mp4", fps=20.0 / CHUNK)
-        summary = {"scene": loaded.scene_id, "split": args.split, "target": scene.target, "grasped": grasped,
-                   "height_above_table_m": truth.height_above_table, "steps": len(plan.actions),
-                   "grasp_kind": plan.grasp_kind}
+        moved = float(np.linalg.norm(truth.position - start))
+        _write_video(frames, out / "head.mp4", fps=1.0 / FRAME_PERIOD_S)
+        summary = {"scene": loaded.scene_id, "split": args.split, "prompt": prompt, "target": scene.target,
+                   "task": task, "target_start": start.tolist(), "target_end": truth.position.tolist(),
+                   "target_moved_m": round(moved, 3), "target_removed": moved >= REMOVED_M, "wall_time_s": round(time.monotonic() - t0, 1)}
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
-        print(f"wrote {out / 'head.mp4'} and {out / 'summary.json'}")
-        return 0 if grasped else 1
+        print(f"task {task['status']} after {task['attempts']} attempt(s); the emulator's ground truth: the target "
+              f"moved {moved:.2f} m. Wrote {out}/head.mp4, events.jsonl, summary.json")
+        return 0 if task["status"] == "succeeded" and moved >= REMOVED_M else 1
     finally:
+        stop.set()
         robot.close()
         stack.stop()
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="the robot service grasping an unseen object in the emulator, over gRPC")
+    p = sub.add_parser("demo", help="the whole stack grasping in the emulator: prompt in, events and video out")
     p.add_argument("--split", default="unseen-objects")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--index", type=int, default=0, help="which scene of the split")
+    p.add_argument("--prompt", default="", help="default: 'grasp the <colour> <category>' of the scene's target")
+    p.add_argument("--max-grasps", type=int, default=2, help="grasps the task may take before it gives up")
     p.add_argument("--realtime", action="store_true", help="run the emulator at 20 Hz wall clock")
     p.add_argument("--out", default="runs/demo")
     p.set_defaults(func=run_demo)

@@ -36,3 +36,13 @@ def test_compose_ports_command_and_env_match_each_service_settings():
             assert key[len(prefix):].lower() in type(settings).model_fields, f"{name}: unknown setting {key}"
         health = svc["healthcheck"]["test"]
         assert health[-3:] == [name, "--address", f"127.0.0.1:{settings.grpc_port}"]
+
+
+def test_compose_starts_each_service_after_what_it_depends_on_and_points_it_there():
+    compose = _compose()
+    for name, entry in SERVICES.items():
+        assert set(compose[name].get("depends_on", {})) - {"redis"} == set(entry.depends_on)
+        env = compose[name]["environment"]
+        for dependency in entry.depends_on:
+            port = SERVICES[dependency].settings().grpc_port
+            assert env[f"DEXGRASP_{name.upper()}_{dependency.upper()}"] == f"grpc://{dependency}:{port}"

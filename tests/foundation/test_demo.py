@@ -1,4 +1,5 @@
-"""The README's main job (`dexgrasp demo`) runs end to end over gRPC and writes its video and summary."""
+"""The README's main job (`dexgrasp demo`): the whole stack as processes, a prompt in over HTTP, the grasp
+done by the shipped controller on the planner's box and the tracker's mask, checked against the emulator."""
 
 import json
 import os
@@ -10,19 +11,27 @@ import cv2
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
+STACK = ("robot", "planner", "perception", "controller", "orchestrator")
 
 
-@pytest.mark.timeout(300)
-def test_demo_grasps_over_grpc_and_writes_video_and_summary(tmp_path, free_port):
-    env = {**os.environ, "MUJOCO_GL": "egl", "DEXGRASP_ROBOT_GRPC_PORT": str(free_port()),
-           "DEXGRASP_ROBOT_HTTP_PORT": str(free_port())}
+@pytest.mark.timeout(600)
+def test_demo_runs_the_whole_stack_and_grasps_the_prompted_object(tmp_path, free_port):
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    for name in STACK:
+        env[f"DEXGRASP_{name.upper()}_GRPC_PORT"] = str(free_port())
+        env[f"DEXGRASP_{name.upper()}_HTTP_PORT"] = str(free_port())
     proc = subprocess.run([sys.executable, "-m", "services.cli.main", "demo", "--out", str(tmp_path)], cwd=ROOT,
-                          env=env, capture_output=True, text=True, timeout=280)
+                          env=env, capture_output=True, text=True, timeout=580)
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert proc.returncode == (0 if summary["grasped"] else 1), proc.stdout + proc.stderr
-    assert summary["grasped"], "the demo's scripted grasp of scene 0 should succeed"
-    assert summary["height_above_table_m"] >= 0.10 and 60 <= summary["steps"] <= 120
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert summary["prompt"] == "grasp the brown jar" and summary["task"]["status"] == "succeeded"
+    # Not the planner's word alone: the emulator saw the target carried away from where it stood.
+    assert summary["target_removed"] and summary["target_moved_m"] >= 0.15
+    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
+    kinds = [e["kind"] for e in events]
+    for earlier, later in (("proposal", "grounding"), ("grounding", "segmentation"), ("segmentation", "attempt"),
+                           ("attempt", "place")):
+        assert kinds.index(earlier) < kinds.index(later), kinds
+    assert events[-1]["status"] == "succeeded"
     video = cv2.VideoCapture(str(tmp_path / "head.mp4"))
-    frames = int(video.get(cv2.CAP_PROP_FRAME_COUNT))
-    assert frames >= summary["steps"] // 6 and int(video.get(cv2.CAP_PROP_FRAME_WIDTH)) == 640
-
+    assert int(video.get(cv2.CAP_PROP_FRAME_COUNT)) >= 5 and int(video.get(cv2.CAP_PROP_FRAME_WIDTH)) == 640

@@ -39,7 +39,7 @@ class SubmitTaskRequest(_message.Message):
     def __init__(self, prompt: _Optional[str] = ..., max_attempts_per_grasp: _Optional[int] = ..., max_grasps: _Optional[int] = ..., idempotency_key: _Optional[str] = ...) -> None: ...
 
 class Task(_message.Message):
-    __slots__ = ("task_id", "prompt", "status", "created", "updated", "grasps_succeeded", "attempts", "error")
+    __slots__ = ("task_id", "prompt", "status", "created", "updated", "grasps_succeeded", "attempts", "error", "max_attempts_per_grasp", "max_grasps")
     TASK_ID_FIELD_NUMBER: _ClassVar[int]
     PROMPT_FIELD_NUMBER: _ClassVar[int]
     STATUS_FIELD_NUMBER: _ClassVar[int]
@@ -48,6 +48,8 @@ class Task(_message.Message):
     GRASPS_SUCCEEDED_FIELD_NUMBER: _ClassVar[int]
     ATTEMPTS_FIELD_NUMBER: _ClassVar[int]
     ERROR_FIELD_NUMBER: _ClassVar[int]
+    MAX_ATTEMPTS_PER_GRASP_FIELD_NUMBER: _ClassVar[int]
+    MAX_GRASPS_FIELD_NUMBER: _ClassVar[int]
     task_id: str
     prompt: str
     status: TaskStatus
@@ -56,7 +58,9 @@ class Task(_message.Message):
     grasps_succeeded: int
     attempts: int
     error: str
-    def __init__(self, task_id: _Optional[str] = ..., prompt: _Optional[str] = ..., status: _Optional[_Union[TaskStatus, str]] = ..., created: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., updated: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., grasps_succeeded: _Optional[int] = ..., attempts: _Optional[int] = ..., error: _Optional[str] = ...) -> None: ...
+    max_attempts_per_grasp: int
+    max_grasps: int
+    def __init__(self, task_id: _Optional[str] = ..., prompt: _Optional[str] = ..., status: _Optional[_Union[TaskStatus, str]] = ..., created: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., updated: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., grasps_succeeded: _Optional[int] = ..., attempts: _Optional[int] = ..., error: _Optional[str] = ..., max_attempts_per_grasp: _Optional[int] = ..., max_grasps: _Optional[int] = ...) -> None: ...
 
 class GetTaskRequest(_message.Message):
     __slots__ = ("task_id",)

@@ -1,0 +1,212 @@
+"""One task, start to end: the paper's loop (§4.1, DESIGN.md §2) over the four services' APIs.
+
+    check completion ─ done ─► succeeded
+      │ not done
+    propose instruction ─► ground box ─► segment + start tracking
+      ─► controller chunks, first k actions each, the tracker stepped on every control step
+      ─► once the hand has closed and had time to lift: verify ─► yes: place │ no: reset, ground again
+
+Every decision is reported as an event. The loop knows the robot only through its `describe()`: which joints
+are the hand (for "has the hand closed"), their limits, and the controller's expected image sizes.
+
+Which calls are retried: planner, perception and controller calls have no effect on the world, so an
+UNAVAILABLE answer is retried with backoff; robot motions are never retried (a repeated chunk would move the
+arm twice) and fail the task, with the lease released so a person or another client can take over.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Callable, TypeVar
+
+import cv2
+import numpy as np
+
+from dexgrasp_client.controller import ControllerAPI
+from dexgrasp_client.errors import Cancelled, FailedPrecondition, Unavailable
+from dexgrasp_client.orchestrator import Task, TaskStatus
+from dexgrasp_client.perception import PerceptionAPI
+from dexgrasp_client.planner import PlannerAPI
+from dexgrasp_client.robot import RobotAPI
+from dexgrasp_client.types import Observation
+
+T = TypeVar("T")
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    max_steps_per_attempt: int = 200  # control steps (10 s at 20 Hz; the demonstrations grasp in ~4 s)
+    # The hand counts as closed when its commanded joints are this far from open to closed on average (the
+    # demonstrations command ≤ 0.35 before the grasp and ≥ 0.9 once closed).
+    grasp_closure: float = 0.8
+    # Control steps from closing to the verification: the demonstrations lift for ~19 steps after closing.
+    lift_steps: int = 20
+    robot_masks: bool = True  # tell the tracker where the robot's own arm and hand are seen
+    execute_steps: int = 0  # actions executed per chunk; 0: the controller's own receding horizon
+    retries: int = 3  # tries after the first for calls without effect on the world, on UNAVAILABLE
+    retry_backoff_s: float = 0.5
+    seed: int = 0  # controller noise seeds derive from it, so a rerun of a task is reproducible
+
+
+@dataclass
+class Services:
+    planner: PlannerAPI
+    perception: PerceptionAPI
+    controller: ControllerAPI
+    robot: RobotAPI
+
+
+Emit = Callable[..., None]  # emit(kind, message, *, box=None, mask=None, **payload)
+
+
+def _fit_image(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    return image if image.shape[1::-1] == tuple(size) else cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+
+
+def _fit_mask(mask: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    if mask.shape[::-1] == tuple(size):
+        return mask
+    return cv2.resize(mask.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST) > 0
+
+
+class GraspLoop:
+    """Runs tasks on one robot; `run(task)` returns the task's final status and error text."""
+
+    def __init__(self, services: Services, settings: LoopSettings, emit: Emit, cancelled: Callable[[], bool],
+                 save: Callable[[], None]) -> None:
+        self.s = services
+        self.settings = settings
+        self._emit = emit
+        self._cancelled = cancelled
+        self._save = save
+        self._chunks = 0
+
+    # ------------------------------------------------------------------------------------------ plumbing
+    def _check_cancelled(self) -> None:
+        if self._cancelled():
+            raise Cancelled("cancelled by request")
+
+    def _retried(self, what: str, fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
+        """`fn(*args)` for a call without effect on the world, retried on Unavailable with backoff."""
+        for attempt in range(self.settings.retries + 1):
+            self._check_cancelled()
+            try:
+                return fn(*args, **kwargs)
+            except Unavailable as exc:
+                if attempt == self.settings.retries:
+                    raise Unavailable(f"{what} failed {attempt + 1} times: {exc}") from None
+                delay = self.settings.retry_backoff_s * 2 ** attempt
+                self._emit("retry", f"{what} unavailable, retrying in {delay:.1f} s: {exc}", call=what,
+                           attempt=attempt + 1)
+                time.sleep(delay)
+        raise AssertionError("unreachable")
+
+    def _observe(self) -> Observation:
+        return self._retried("robot.observe", self.s.robot.observe, include_images=True,
+                             include_robot_mask=self.settings.robot_masks)
+
+    # -------------------------------------------------------------------------------------------- a task
+    def run(self, task: Task) -> tuple[TaskStatus, str]:
+        robot = self.s.robot.describe()
+        ctrl = self._retried("controller.describe", self.s.controller.describe)
+        if ctrl.joint_names and ctrl.joint_names != robot.joint_names:
+            raise FailedPrecondition(f"controller {ctrl.model_id!r} acts on joints {ctrl.joint_names}, the robot "
+                                     f"{robot.name!r} has {robot.joint_names}")
+        self._hand = np.array([j.group == "hand" for j in robot.joints])
+        self._lower = np.array([j.lower for j in robot.joints])[self._hand]
+        self._range = np.array([j.upper - j.lower for j in robot.joints])[self._hand]
+        self._ctrl = ctrl
+        self._k = self.settings.execute_steps or ctrl.execute_steps
+        self._chunks = 0
+        lease = self.s.robot.acquire_control(f"orchestrator:{task.task_id}")
+        try:
+            initial = self._observe().head
+            for grasp in range(1, task.max_grasps + 2):  # the last round only checks completion
+                current = self._observe().head
+                completion = self._retried("planner.check_completion", self.s.planner.check_completion,
+                                           task.prompt, initial, current)
+                self._emit("completion", "the prompt is done" if completion.done else "the prompt is not done yet",
+                           done=completion.done, reasoning=completion.reasoning, raw_text=completion.trace.raw_text)
+                if completion.done:
+                    return TaskStatus.SUCCEEDED, ""
+                if grasp > task.max_grasps:
+                    break
+                proposal = self._retried("planner.propose", self.s.planner.propose, task.prompt, initial, current)
+                self._emit("proposal", proposal.instruction, instruction=proposal.instruction, grasp=grasp,
+                           raw_text=proposal.trace.raw_text)
+                if self._grasp(task, lease.lease_id, proposal.instruction):
+                    task.grasps_succeeded += 1
+                    self._save()
+            return TaskStatus.FAILED, f"the prompt was not completed within {task.max_grasps} grasps"
+        finally:
+            try:
+                self.s.robot.release_control(lease.lease_id)
+            except Exception:  # the lease times out on its own; the task's own outcome matters more
+                pass
+
+    def _grasp(self, task: Task, lease_id: str, instruction: str) -> bool:
+        """Up to `max_attempts_per_grasp` attempts at one instruction; True once one is verified and placed."""
+        for attempt in range(1, task.max_attempts_per_grasp + 1):
+            task.attempts += 1
+            self._save()
+            obs = self._observe()
+            grounding = self._retried("planner.ground", self.s.planner.ground, instruction, obs.head)
+            self._emit("grounding", f"{instruction} → {grounding.label or 'object'} at "
+                       f"{np.round(grounding.box).astype(int).tolist()}", box=grounding.box, label=grounding.label,
+                       description=grounding.description, raw_text=grounding.trace.raw_text)
+            track = self._retried("perception.start", self.s.perception.start, obs.head, box=grounding.box)
+            self._emit("segmentation", f"target mask of {int(track.mask.sum())} pixels", mask=track.mask,
+                       box=grounding.box, confidence=track.confidence, session_id=track.session_id)
+            try:
+                grasped, reason, steps = self._attempt(lease_id, instruction, obs, track.session_id, track.mask)
+            finally:
+                try:
+                    self.s.perception.stop(track.session_id)
+                except Exception:  # sessions expire on their own when idle
+                    pass
+            self._emit("attempt", f"attempt {attempt}: {'grasped' if grasped else 'failed'} ({reason})",
+                       attempt=attempt, grasped=grasped, reason=reason, steps=steps)
+            if grasped:
+                self.s.robot.place(lease_id)
+                self._emit("place", "placed the object in the drop zone")
+                return True
+            self.s.robot.reset(lease_id=lease_id)
+            self._emit("reset", "robot reset to its initial pose")
+        return False
+
+    def _chunk_seed(self) -> int:
+        # Distinct per chunk of a task, the same on a rerun; never 0, which asks the controller for fresh noise.
+        return 1 + (self.settings.seed * 1_000_000 + self._chunks) % (2 ** 31 - 2)
+
+    def _closure(self, action: np.ndarray) -> float:
+        return float(np.mean((action[self._hand] - self._lower) / self._range))
+
+    def _attempt(self, lease_id: str, instruction: str, obs: Observation, session: str,
+                 mask: np.ndarray) -> tuple[bool, str, int]:
+        """Closed-loop control until verification or the step limit: (grasped, reason, control steps)."""
+        sizes, queue, closed_for = self._ctrl.image_sizes, [], 0
+        for step in range(1, self.settings.max_steps_per_attempt + 1):
+            self._check_cancelled()
+            if not queue:
+                frame = Observation(state=obs.state, capture_time=obs.capture_time,
+                                    head=_fit_image(obs.head, sizes["head"]),
+                                    wrist=_fit_image(obs.wrist, sizes["wrist"]), observation_id=obs.observation_id)
+                self._chunks += 1
+                chunk = self._retried("controller.predict", self.s.controller.predict, frame,
+                                      _fit_mask(mask, self._ctrl.mask_size),
+                                      seed=self._chunk_seed())
+                queue = list(chunk.actions[: self._k])
+            action = np.asarray(queue.pop(0), dtype=np.float64)
+            self.s.robot.execute_chunk(lease_id, action[None])
+            closed_for = closed_for + 1 if self._closure(action) >= self.settings.grasp_closure else 0
+            obs = self._observe()
+            if closed_for >= self.settings.lift_steps:
+                verdict = self._retried("planner.verify", self.s.planner.verify, instruction, obs.head, obs.wrist)
+                self._emit("verification", "grasp verified" if verdict.success else "grasp not verified",
+                           grasped=verdict.success, reasoning=verdict.reasoning, raw_text=verdict.trace.raw_text)
+                return verdict.success, verdict.reasoning or ("held" if verdict.success else "not held"), step
+            mask = self._retried("perception.step", self.s.perception.step, session, obs.head,
+                                 obs.head_robot_mask).mask
+        return False, f"the hand did not close within {self.settings.max_steps_per_attempt} control steps", \
+            self.settings.max_steps_per_attempt
