@@ -4,7 +4,9 @@
       │ not done
     propose instruction ─► ground box ─► segment + start tracking
       ─► controller chunks, first k actions each, the tracker stepped on every control step
-      ─► once the hand has closed and had time to lift: verify ─► yes: place │ no: reset, ground again
+      ─► once the hand has closed and had time to lift: verify ─► yes: place
+         │ no: control goes on (verified again after each closing) until the attempt's step limit,
+         then reset and ground again
 
 Every decision is reported as an event. The loop knows the robot only through its `describe()`: which joints
 are the hand (for "has the hand closed"), their limits, and the controller's expected image sizes.
@@ -24,7 +26,7 @@ import cv2
 import numpy as np
 
 from dexgrasp_client.controller import ControllerAPI
-from dexgrasp_client.errors import Cancelled, FailedPrecondition, Unavailable
+from dexgrasp_client.errors import Cancelled, FailedPrecondition, InvalidArgument, Unavailable
 from dexgrasp_client.orchestrator import Task, TaskStatus
 from dexgrasp_client.perception import PerceptionAPI
 from dexgrasp_client.planner import PlannerAPI
@@ -155,7 +157,13 @@ class GraspLoop:
             self._emit("grounding", f"{instruction} → {grounding.label or 'object'} at "
                        f"{np.round(grounding.box).astype(int).tolist()}", box=grounding.box, label=grounding.label,
                        description=grounding.description, raw_text=grounding.trace.raw_text)
-            track = self._retried("perception.start", self.s.perception.start, obs.head, box=grounding.box)
+            try:
+                track = self._retried("perception.start", self.s.perception.start, obs.head, box=grounding.box)
+            except InvalidArgument as exc:  # the box holds no object: a failed attempt, the arm never moved
+                self._emit("segmentation", f"no target mask: {exc}", box=grounding.box, error=str(exc))
+                self._emit("attempt", f"attempt {attempt}: failed (nothing to grasp in the box)", attempt=attempt,
+                           grasped=False, reason=f"segmentation: {exc}", steps=0)
+                continue
             self._emit("segmentation", f"target mask of {int(track.mask.sum())} pixels", mask=track.mask,
                        box=grounding.box, confidence=track.confidence, session_id=track.session_id)
             try:
@@ -185,7 +193,7 @@ class GraspLoop:
     def _attempt(self, lease_id: str, instruction: str, obs: Observation, session: str,
                  mask: np.ndarray) -> tuple[bool, str, int]:
         """Closed-loop control until verification or the step limit: (grasped, reason, control steps)."""
-        sizes, queue, closed_for = self._ctrl.image_sizes, [], 0
+        sizes, queue, closed_for, verdicts = self._ctrl.image_sizes, [], 0, []
         for step in range(1, self.settings.max_steps_per_attempt + 1):
             self._check_cancelled()
             if not queue:
@@ -201,12 +209,18 @@ class GraspLoop:
             self.s.robot.execute_chunk(lease_id, action[None])
             closed_for = closed_for + 1 if self._closure(action) >= self.settings.grasp_closure else 0
             obs = self._observe()
-            if closed_for >= self.settings.lift_steps:
+            if closed_for and closed_for % self.settings.lift_steps == 0:
                 verdict = self._retried("planner.verify", self.s.planner.verify, instruction, obs.head, obs.wrist)
+                verdicts.append(verdict.reasoning or ("held" if verdict.success else "not held"))
                 self._emit("verification", "grasp verified" if verdict.success else "grasp not verified",
-                           grasped=verdict.success, reasoning=verdict.reasoning, raw_text=verdict.trace.raw_text)
-                return verdict.success, verdict.reasoning or ("held" if verdict.success else "not held"), step
+                           grasped=verdict.success, reasoning=verdict.reasoning, raw_text=verdict.trace.raw_text,
+                           step=step)
+                if verdict.success:
+                    return True, verdicts[-1], step
+                # Not held: the controller may reopen and try again within the attempt, as in the evaluation
+                # (an attempt is its step limit); verified again after each closing, or lift_steps later.
             mask = self._retried("perception.step", self.s.perception.step, session, obs.head,
                                  obs.head_robot_mask).mask
-        return False, f"the hand did not close within {self.settings.max_steps_per_attempt} control steps", \
-            self.settings.max_steps_per_attempt
+        limit = self.settings.max_steps_per_attempt
+        why = verdicts[-1] if verdicts else f"the hand did not close within {limit} control steps"
+        return False, why, limit

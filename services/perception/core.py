@@ -82,7 +82,7 @@ class Perception:
         if box is not None:
             mask, _ = self.segmenter.segment(image, check_box(box, _size(image)))
             if not mask.any():
-                raise InvalidArgument(f"box {list(np.round(box, 1))}: the {self.segmenter.name} segmenter found no "
+                raise InvalidArgument(f"box {np.round(np.asarray(box, dtype=float), 1).tolist()}: the {self.segmenter.name} segmenter found no "
                                       "object in it; nothing to track")
         else:
             mask = check_mask_for(mask, _size(image))

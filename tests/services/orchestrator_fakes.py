@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 from dexgrasp_client.controller import ControllerDescription, ImageInput
-from dexgrasp_client.errors import Unavailable
+from dexgrasp_client.errors import InvalidArgument, Unavailable
 from dexgrasp_client.perception import TrackingResult
 from dexgrasp_client.planner import Completion, Grounding, Proposal, Trace, Verification
 from dexgrasp_client.types import ActionChunk
@@ -57,9 +57,10 @@ class ScriptedPlanner:
 
 
 class BoxPerception:
-    """Tracks a fixed box; records the robot masks it was given."""
+    """Tracks a fixed box; records the robot masks it was given; the first `empty_boxes` starts find nothing."""
 
-    def __init__(self) -> None:
+    def __init__(self, empty_boxes: int = 0) -> None:
+        self.empty_boxes = empty_boxes
         self.robot_masks: list[np.ndarray | None] = []
         self.stopped: list[str] = []
         self._sessions = 0
@@ -71,6 +72,9 @@ class BoxPerception:
         return mask
 
     def start(self, image, *, mask=None, box=None) -> TrackingResult:
+        if self.empty_boxes > 0:
+            self.empty_boxes -= 1
+            raise InvalidArgument("box [1.0, 2.0, 3.0, 4.0]: the scripted segmenter found no object in it")
         self._sessions += 1
         return TrackingResult(f"s{self._sessions}", self._mask(image), 1.0, 0)
 

@@ -38,9 +38,9 @@ def robot():
     api.close()
 
 
-def _orchestrator(robot, planner=None, controller=None, store=None, loop=FAST, **options):
+def _orchestrator(robot, planner=None, controller=None, store=None, loop=FAST, perception=None, **options):
     robot.reset(reload_scene=True, clear_estop=True)
-    services = Services(planner or ScriptedPlanner(), BoxPerception(),
+    services = Services(planner or ScriptedPlanner(), perception or BoxPerception(),
                         controller or ClosingController(robot.describe().joints), robot)
     return Orchestrator(services, store or MemoryTaskStore(), loop, **options)
 
@@ -78,19 +78,42 @@ def test_a_task_runs_the_papers_loop_and_succeeds(robot):
     robot.release_control(lease.lease_id)
 
 
-def test_an_unverified_grasp_resets_the_robot_and_grounds_again(robot):
-    planner = ScriptedPlanner(verdicts=[False, True])
-    orch = _orchestrator(robot, planner)
+def test_an_unverified_grasp_is_verified_again_while_the_hand_stays_closed(robot):
+    orch = _orchestrator(robot, ScriptedPlanner(verdicts=[False, True]))
     try:
         task, events = _run(orch)
     finally:
         orch.close()
+    assert task.status == TaskStatus.SUCCEEDED and task.attempts == 1
+    checks = [e.payload["step"] for e in events if e.kind == "verification"]
+    assert len(checks) == 2 and checks[1] - checks[0] == FAST.lift_steps
+
+
+def test_an_attempt_never_verified_ends_at_its_step_limit_then_the_robot_resets_and_grounds_again(robot):
+    orch = _orchestrator(robot, ScriptedPlanner(verdicts=[]))
+    try:
+        task, events = _run(orch, max_attempts_per_grasp=2, max_grasps=1)
+    finally:
+        orch.close()
     kinds = [e.kind for e in events]
+    assert task.status == TaskStatus.FAILED and task.attempts == 2
+    assert kinds.count("grounding") == 2 and kinds.count("reset") == 2 and "place" not in kinds
+    attempts = [e.payload for e in events if e.kind == "attempt"]
+    assert [a["steps"] for a in attempts] == [FAST.max_steps_per_attempt] * 2
+    assert {a["reason"] for a in attempts} == {"nothing in the hand"} and not any(a["grasped"] for a in attempts)
+    assert kinds.index("reset") < kinds.index("grounding", kinds.index("attempt"))
+
+
+def test_a_box_with_nothing_in_it_fails_the_attempt_without_moving_the_arm(robot):
+    orch = _orchestrator(robot, perception=BoxPerception(empty_boxes=1))
+    try:
+        task, events = _run(orch)
+    finally:
+        orch.close()
     assert task.status == TaskStatus.SUCCEEDED and task.attempts == 2
-    assert kinds.count("grounding") == 2 and kinds.count("reset") == 1
-    assert kinds.index("reset") < kinds.index("place")
     first = next(e for e in events if e.kind == "attempt")
-    assert first.payload["grasped"] is False and first.payload["reason"] == "nothing in the hand"
+    assert first.payload["steps"] == 0 and "found no object" in first.payload["reason"]
+    assert [e.kind for e in events].count("reset") == 0  # the arm never moved, so nothing to reset
 
 
 def test_a_hand_that_never_closes_fails_each_attempt_at_the_step_limit(robot):
