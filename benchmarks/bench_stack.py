@@ -92,6 +92,7 @@ def main() -> None:
         "task_succeeded_rate": len(succeeded) / n,
         "agreement": sum((r["status"] == "succeeded") == r["carried"] for r in rows) / n,
         "succeeded_not_carried": sum(r["status"] == "succeeded" and not r["carried"] for r in rows),
+        "another_object_carried": sum(bool(r["others_carried"]) for r in rows),
         "carried_not_succeeded": sum(r["carried"] and r["status"] != "succeeded" for r in rows),
         "median_task_wall_s": float(np.median([r["wall_s"] for r in rows])),
         "wall_s_per_control_step": sum(r["wall_s"] for r in rows) / max(1, steps),

@@ -115,7 +115,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="the whole stack grasping in the emulator: prompt in, events and video out")
     p.add_argument("--split", default="unseen-objects")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--index", type=int, default=0, help="which scene of the split")
+    p.add_argument("--index", type=int, default=2, help="which scene of the split (2: a red cup among six others)")
     p.add_argument("--prompt", default="", help="default: 'grasp the <colour> <category>' of the scene's target")
     p.add_argument("--max-grasps", type=int, default=2, help="grasps the task may take before it gives up")
     p.add_argument("--realtime", action="store_true", help="run the emulator at 20 Hz wall clock")

@@ -55,6 +55,7 @@ class Orchestrator:
         self.default_grasps = max_grasps
         self._queue: queue.Queue = queue.Queue(maxsize=max_queue)
         self._cancel: set[str] = set()
+        self._runs = 0
         self._lock = threading.Lock()  # submit's key check and enqueue, cancel's status change
         self._recover()
         self._worker = threading.Thread(target=self._work, name="orchestrator-tasks", daemon=True)
@@ -167,9 +168,11 @@ class Orchestrator:
             task.status = TaskStatus.RUNNING
             self._save(task)
             self._event(task, "status", "running", status=TaskStatus.RUNNING)
+            self._runs += 1
             loop = GraspLoop(self.services, self.loop_settings,
                              emit=lambda kind, message, t=task, **kw: self._event(t, kind, message, **kw),
-                             cancelled=lambda t=task_id: t in self._cancel, save=lambda t=task: self._save(t))
+                             cancelled=lambda t=task_id: t in self._cancel, save=lambda t=task: self._save(t),
+                             run_index=self._runs)
             try:
                 status, error = loop.run(task)
             except Cancelled:

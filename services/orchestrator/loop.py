@@ -48,7 +48,7 @@ class LoopSettings:
     execute_steps: int = 0  # actions executed per chunk; 0: the controller's own receding horizon
     retries: int = 3  # tries after the first for calls without effect on the world, on UNAVAILABLE
     retry_backoff_s: float = 0.5
-    seed: int = 0  # controller noise seeds derive from it, so a rerun of a task is reproducible
+    seed: int = 0  # controller noise seeds derive from it and the task's place in the run order
 
 
 @dataclass
@@ -76,8 +76,9 @@ class GraspLoop:
     """Runs tasks on one robot; `run(task)` returns the task's final status and error text."""
 
     def __init__(self, services: Services, settings: LoopSettings, emit: Emit, cancelled: Callable[[], bool],
-                 save: Callable[[], None]) -> None:
+                 save: Callable[[], None], run_index: int = 0) -> None:
         self.s = services
+        self.run_index = run_index  # the how-manieth task this orchestrator runs: seeds its controller noise
         self.settings = settings
         self._emit = emit
         self._cancelled = cancelled
@@ -184,8 +185,11 @@ class GraspLoop:
         return False
 
     def _chunk_seed(self) -> int:
-        # Distinct per chunk of a task, the same on a rerun; never 0, which asks the controller for fresh noise.
-        return 1 + (self.settings.seed * 1_000_000 + self._chunks) % (2 ** 31 - 2)
+        # Hashed from (seed, which task of this process, chunk), so a rerun of the same tasks is reproducible:
+        # consecutive small seeds gave every task the same first chunks' noise, and with it the same
+        # first-attempt miss (single-unseen 20 % @1 with them). Never 0, which asks for fresh noise.
+        parts = [self.settings.seed, self.run_index, self._chunks]
+        return 1 + int(np.random.SeedSequence(parts).generate_state(1)[0] % (2 ** 31 - 2))
 
     def _closure(self, action: np.ndarray) -> float:
         return float(np.mean((action[self._hand] - self._lower) / self._range))

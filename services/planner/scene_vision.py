@@ -18,7 +18,7 @@ import numpy as np
 
 from .categories import CategoryModel, region_features
 from .colour_naming import COLOUR_NAMES, colour_scores
-from .workspace import region_mask
+from .workspace import region_mask, region_pixels
 
 SCALE = 2  # detection runs on a half-size image: ~4× faster, objects are still ≥10 px across
 MEDIAN_KERNEL = 61  # [px at half size] wider than any object, so the median is the table
@@ -195,9 +195,17 @@ class SceneVision:
         small = cv2.resize(image, (w // SCALE, h // SCALE), interpolation=cv2.INTER_AREA)
         balanced = np.clip(small.astype(np.float32) * gains, 0, 255)
         parts = []
+        x1, y1, x2, y2 = region_pixels(self.workspace, fg.shape[1], fg.shape[0])
         for i in range(1, count):
             area = stats[i, cv2.CC_STAT_AREA]
             if not (MIN_AREA_FRACTION * small_area <= area <= MAX_AREA_FRACTION * small_area):
+                continue
+            left, top = stats[i, cv2.CC_STAT_LEFT], stats[i, cv2.CC_STAT_TOP]
+            right, bottom = left + stats[i, cv2.CC_STAT_WIDTH], top + stats[i, cv2.CC_STAT_HEIGHT]
+            if self.table.background is None and (left <= x1 or top <= y1 or right >= x2 or bottom >= y2):
+                # Cut by the workspace's edge: without a picture of the empty table, the floor beyond the table
+                # or the robot's own hand (grounding 76.2 → 82.9 % on 30 unseen-object scenes). With one, both
+                # are background, and the rule only lost objects near the edge (84.0 → 82.3 %).
                 continue
             for piece in _split_by_colour(labels == i, balanced, MIN_AREA_FRACTION * small_area):
                 parts += _split_by_shape(piece, MIN_AREA_FRACTION * small_area)

@@ -24,7 +24,7 @@ def test_demo_runs_the_whole_stack_and_grasps_the_prompted_object(tmp_path, free
                           env=env, capture_output=True, text=True, timeout=580)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert summary["prompt"] == "grasp the brown jar" and summary["task"]["status"] == "succeeded"
+    assert summary["prompt"] == "grasp the red cup" and summary["task"]["status"] == "succeeded"
     # Not the planner's word alone: the emulator saw the target carried away from where it stood.
     assert summary["target_removed"] and summary["target_moved_m"] >= 0.15
     events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]

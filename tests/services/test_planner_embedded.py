@@ -185,3 +185,21 @@ def test_proposals_take_the_surest_fits_first():
     chosen = surest([sure, unsure, also_sure], [0.9, 0.9 - 2 * CONFIDENCE_MARGIN, 0.9 - CONFIDENCE_MARGIN / 2])
     assert chosen == [sure, also_sure]
     assert grasp_order(chosen)[0] is also_sure  # then the paper's order: the right one of the sure ones
+
+
+def test_without_an_empty_table_picture_the_floor_and_the_hand_at_the_workspace_edge_are_not_objects():
+    """The head camera sees the floor beyond the table's back edge and the robot's hand at the workspace's
+    right edge; estimated from the image alone, both differ from the table, but neither is on it."""
+    from services.planner.scene_vision import SceneVision
+    from services.planner.workspace import region_pixels
+
+    h, w = 480, 640
+    image = np.full((h, w, 3), 235, np.uint8)
+    x1, y1, x2, y2 = region_pixels(DEFAULT_WORKSPACE, w, h)
+    ys, xs = np.mgrid[:h, :w]
+    image[ys < 155 - 0.37 * xs] = 128  # the floor beyond the table's back edge, as the head camera sees it
+    image[370:410, x2 - 30:] = (40, 160, 40)  # the hand, cut by its right edge
+    image[220:270, 300:350] = (200, 30, 30)  # a red block on the table
+    seen = SceneVision(DEFAULT_WORKSPACE).objects(image)
+    assert [o.colour for o in seen] == ["red"]
+    np.testing.assert_allclose(seen[0].box, [300, 220, 350, 270], atol=4)
