@@ -21,6 +21,7 @@ from .scene_vision import COLOUR_NAMES, SHAPE_WORD, SeenObject, SceneVision
 from .wrist_view import held_share
 
 SAME_PLACE_IOU = 0.4  # an object in the current image at the initial target's place is the same object
+SAME_COLOUR_MARGIN = 18.0  # CIELAB distance: an object this much further from a name than from its own is alike
 
 
 class EmbeddedBackend:
@@ -59,6 +60,21 @@ class EmbeddedBackend:
             if self.matcher.best(parse_request(text), objects) is obj:
                 return text
         return options[-1]
+
+    def _target_left(self, request: Request, initial: list[SeenObject], current: list[SeenObject]) -> list[SeenObject]:
+        """What is left of a one-object prompt's target: the object still at its place, or, when a failed grasp
+        pushed it, as many objects of its colour as there were at the start (a grasp takes one away; a push
+        only moves it, and its shape class may change if it tipped over, its colour does not)."""
+        if not initial:
+            return []
+        target = self.matcher.best(request, initial)
+        colour = COLOUR_NAMES.index(target.colour)
+
+        def alike(objects: list[SeenObject]) -> list[SeenObject]:
+            return [o for o in objects if o.colour_distances[colour] <= o.colour_distances.min() + SAME_COLOUR_MARGIN]
+
+        in_place = [o for o in alike(current) if np_iou(o.box, target.box) >= SAME_PLACE_IOU]
+        return in_place or (alike(current) if len(alike(current)) >= len(alike(initial)) else [])
 
     # --------------------------------------------------------------------------------------------- sub-tasks
     def propose(self, prompt: str, initial_head: np.ndarray, current_head: np.ndarray) -> Answer:
@@ -102,13 +118,7 @@ class EmbeddedBackend:
         if request.every:
             left = [o for o in current if self.matcher.fits(request, o, LEFT_NOUN_SHARE)]
         else:
-            initial = self._seen(initial_head)
-            if not initial:
-                left = []
-            else:
-                target = self.matcher.best(request, initial)
-                left = [o for o in current if np_iou(o.box, target.box) >= SAME_PLACE_IOU
-                        and o.colour_distances[COLOUR_NAMES.index(target.colour)] <= o.colour_distances.min() + 18]
+            left = self._target_left(request, self._seen(initial_head), current)
         done = not left
         if done:
             reasoning = f"No {request.describe()} remains on the table"

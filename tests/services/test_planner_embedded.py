@@ -65,6 +65,23 @@ def test_completion_follows_what_is_left_on_the_table(make_planner):
         assert evaluation._matched(box, truth)[0] is not None, (proposal.instruction, box, truth)
 
 
+def test_a_pushed_target_is_not_done_a_removed_one_is(make_planner):
+    from services.cli.demo import default_prompt
+
+    for scene in generate("single-unseen", 3, 0):
+        prompt = default_prompt(scene)
+        with Emulator(scene) as emu:
+            planner = make_planner(None)
+            initial = emu.render("head")
+            assert planner.check_completion(prompt, initial, initial).done is False, prompt
+            pos, quat = emu.object_pose(scene.target)
+            emu.set_object_pose(scene.target, pos + [0.0, 0.07, 0.0], quat)  # a failed grasp pushed it
+            pushed = emu.render("head")
+            assert planner.check_completion(prompt, initial, pushed).done is False, prompt
+            emu.set_object_pose(scene.target, evaluation.OFF_TABLE)
+            assert planner.check_completion(prompt, initial, emu.render("head")).done is True, prompt
+
+
 def test_verification_tells_a_held_object_from_a_dropped_one(make_planner):
     scene = generate("single-seen", 1, 0)[0]
     items = evaluation.eval_verification(scene, make_planner, seed=0)
