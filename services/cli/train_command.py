@@ -83,6 +83,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--light-jitter", dest="light_jitter", type=float, default=d.light_jitter,
                    help="share of the jittered feature variants shown under another random light, one per "
                         "episode (0: off; services/controller/augment.py)")
+    p.add_argument("--mask-perturbation", dest="mask_perturbation", type=float, default=d.mask_perturbation,
+                   help="share of the training samples whose target mask gets a tracker's errors: outline, "
+                        "shift, a part under the fingers, a piece of arm (0: off; services/controller/augment.py)")
     p.add_argument("--overrides", default="", help='JSON of preset fields to change, e.g. \'{"horizon": 32}\'')
     p.set_defaults(func=_train)
 

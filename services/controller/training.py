@@ -29,7 +29,7 @@ from tqdm import tqdm
 from dexgrasp_client.errors import FailedPrecondition, InvalidArgument
 
 from . import checkpoint as ckpt
-from .augment import ColorJitter, LightJitter
+from .augment import ColorJitter, LightJitter, MaskPerturbation
 from .data import LowDim, action_windows, fingerprint, open_dataset, split_episodes
 from .diffusion import immiscible_noise, make_scheduler
 from .feature_cache import FeatureCache
@@ -79,6 +79,7 @@ class TrainOptions:
     episodes: int = 0  # train on the dataset's first N episodes (0: all), e.g. the part an earlier run had
     table_covers: float = 0.0  # share of the jittered cache variants laid with another table cover (0: off)
     light_jitter: float = 0.0  # share of the jittered cache variants shown under another light (0: off)
+    mask_perturbation: float = 0.0  # share of the training samples whose mask gets a tracker's errors (0: off)
 
 
 # --------------------------------------------------------------------------------------------- processes
@@ -117,12 +118,14 @@ class BatchSource:
     """Draws training/validation batches from the cache: frozen encoders' tokens, trainable encoders' pixels
     (colour-jittered here when augmenting)."""
 
-    def __init__(self, model: ControllerModel, episodes: list[int], low: LowDim, cache: FeatureCache) -> None:
+    def __init__(self, model: ControllerModel, episodes: list[int], low: LowDim, cache: FeatureCache,
+                 mask_perturbation: MaskPerturbation | None = None) -> None:
         self.model, self.episodes, self.low = model, episodes, low
         self.index = low.index()
         self.windows = [action_windows(a, model.config.horizon) for a in low.actions]
         self.cached = cache.open(episodes)
         self.jitter = ColorJitter()
+        self.mask_perturbation = mask_perturbation
 
     def __len__(self) -> int:
         return len(self.index)
@@ -143,6 +146,9 @@ class BatchSource:
                 x = self.jitter(x, generator)
             out[cam] = x
         out["mask"] = self.cached.gather_masks(pos, steps)
+        if augment and self.mask_perturbation is not None:
+            masks = torch.Generator().manual_seed(int(rng.integers(1 << 31)))
+            out["mask"] = self.mask_perturbation(out["mask"], masks)
         return out
 
 
@@ -261,7 +267,11 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         cache.build(train_eps + val_eps, progress=opts.progress)
     if proc.world > 1:
         dist.barrier()
-    source = BatchSource(model, train_eps, low, cache)
+    try:
+        perturbation = MaskPerturbation(share=opts.mask_perturbation) if opts.mask_perturbation else None
+    except ValueError as exc:
+        raise InvalidArgument(str(exc)) from None
+    source = BatchSource(model, train_eps, low, cache, perturbation)
     val_source = BatchSource(model, val_eps, LowDim.load(dataset, val_eps), cache) if val_eps else None
 
     params = [p for p in model.parameters() if p.requires_grad]

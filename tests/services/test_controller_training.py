@@ -14,7 +14,7 @@ import torch
 import zarr
 from safetensors.torch import load_file
 
-from services.controller.augment import LightJitter
+from services.controller.augment import LightJitter, MaskPerturbation
 from services.controller.data import action_windows, split_episodes
 from services.controller.feature_cache import FeatureCache
 from services.controller.importers import import_paper_zarr
@@ -219,6 +219,34 @@ def test_a_light_is_one_smooth_positive_field_per_draw():
     assert a.shape == (3, 56, 56) and a.min() > 0 and not torch.allclose(a, b)
     # Smooth: neighbouring pixels differ far less than the field varies across the image.
     assert (a[:, 1:] - a[:, :-1]).abs().max() < 0.25 * (a.max() - a.min())
+
+
+def _iou(a: torch.Tensor, b: torch.Tensor) -> float:
+    a, b = a > 0.5, b > 0.5
+    return float((a & b).sum() / (a | b).sum())
+
+
+def test_perturbed_masks_look_tracked_and_hidden_objects_stay_hidden():
+    masks = torch.zeros(64, 1, 56, 56)
+    masks[:, :, 20:36, 24:34] = 1.0  # a bottle standing in the middle
+    masks[-1] = 0.0  # hidden in the hand: the tracker answers nothing
+    out = MaskPerturbation(share=1.0)(masks, torch.Generator().manual_seed(0))
+    ious = [_iou(out[i], masks[i]) for i in range(63)]
+    assert out[-1].sum() == 0
+    # Mistakes of a tracker's size: mostly still the object, rarely the exact mask.
+    assert 0.5 < np.mean(ious) < 0.9 and min(ious) > 0.15 and sum(i > 0.99 for i in ious) < 6, ious
+    again = MaskPerturbation(share=1.0)(masks, torch.Generator().manual_seed(0))
+    assert torch.equal(out, again)  # the run's seed decides
+    half = MaskPerturbation(share=0.5)(masks, torch.Generator().manual_seed(1))
+    kept = sum(torch.equal(half[i], masks[i]) for i in range(63))
+    assert 15 < kept < 48, kept
+
+
+def test_mask_perturbation_is_a_training_option_with_a_checked_share(tiny_dataset, tmp_path):
+    summary = train(options(tiny_dataset, tmp_path / "run", steps=10, mask_perturbation=0.5))
+    assert summary["steps"] == 10 and (tmp_path / "run" / FINAL).is_dir()
+    with pytest.raises(Exception, match="share must be in"):
+        train(options(tiny_dataset, tmp_path / "bad", steps=2, mask_perturbation=1.5))
 
 
 def test_cached_variants_show_table_covers_when_asked(tmp_path, make_tiny_dataset):
