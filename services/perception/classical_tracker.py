@@ -19,7 +19,8 @@ the object itself, visible. Each frame:
    (an occluder arriving) "background";
 4. hidden or lost, a window growing every frame is searched for a region of the object's colours that came in
    since the rest frame, and re-cut (re-detection after a push, an occlusion, or a lift out of sight); a moving
-   object still for a few frames and seen well becomes at rest there.
+   object still for a few frames and seen well becomes at rest there, and one whose track stayed at its rest
+   place while its rest silhouette shows again as it did (an arm swept over it) is at rest again.
 The colour model's background learns the ring around the object and, under a steady light, a second model learns
 what came in (the arm and hand): the object is judged against that one, so a white lid is not "table".
 Confidence is the mean colour posterior inside the mask times the visible fraction of the first-frame area.
@@ -70,6 +71,8 @@ class TrackerTuning:
     rest_margin_px: int = 2  # an object at rest stays inside its rest silhouette grown by this
     steady_light_fraction: float = 0.7  # the light is steady while this much of the view is as in the rest frame
     speck_px: int = 4  # visible pieces of an object at rest smaller than this are noise
+    back_inside_fraction: float = 0.8  # a track this much inside its rest silhouette, whose silhouette...
+    back_visible_fraction: float = 0.6  # ...shows this much as it did at rest, is at rest again
     moved_away_fraction: float = 0.05  # a hidden object at rest is re-found elsewhere only this much of it at once
     arrivals_confidence: float = 0.4  # frames less sure than this teach the arrivals model nothing
     exposure_white: float = 235.0  # frames are scaled so that the first frame's brightest part reaches this...
@@ -141,6 +144,8 @@ class ClassicalTrack:
         if unchanged is None:
             unchanged = np.zeros(image.shape[:2], dtype=bool)
         scenery = unchanged & ~self.rest_mask
+        if not self.resting and steady_light and self._back_at_rest(image, unchanged):
+            self.resting, self.still = True, 0
         if self.unseen == 0:
             motion = self._measure_motion(previous, image)
             if self.resting:
@@ -239,6 +244,23 @@ class ClassicalTrack:
         mask[y1:y2, x1:x2] = seen
         bins = colour_bins(crop)
         return mask, (x1, y1, x2, y2), bins, self.model.posterior(bins, against_arrivals=self.steady_light)
+
+    def _back_at_rest(self, image: np.ndarray, unchanged: np.ndarray) -> bool:
+        """Whether an object taken to be moving shows again, as it did, where it rested: an arm sweeping over
+        it looked like motion, and a cut of what showed after it passed kept only part of the object (a ball
+        cut to its highlight never regrew). The track must still be there: a white cup carried off a white
+        table leaves its rest place looking as it did, but its track went with it."""
+        t = self.tuning
+        last, rest = np.count_nonzero(self.mask), np.count_nonzero(self.rest_mask)
+        if last == 0 or rest == 0:
+            return False
+        near = cv2.dilate(self.rest_mask.astype(np.uint8), disk(t.rest_margin_px)) > 0
+        if np.count_nonzero(self.mask & near) < t.back_inside_fraction * last:
+            return False
+        found = self._still_visible(image, unchanged)
+        # ...and shows more of the object there than the track holds: an object shifting inside its silhouette
+        # in the hand shows less of it unchanged than the cut that follows it.
+        return found is not None and np.count_nonzero(found[0]) >= max(t.back_visible_fraction * rest, last)
 
     def _outside_rest(self) -> np.ndarray:
         """Pixels an object at rest cannot cover: outside its rest silhouette grown by a margin. The arm and

@@ -90,3 +90,18 @@ def test_a_loosened_box_contains_the_tight_one_and_stays_in_the_image():
     assert (boxes >= 0).all() and (boxes[:, 2] <= 56).all() and (boxes[:, 3] <= 60).all()
     # Up to 30 % of the width (40 px) per side: the left edge moves by 0..12 px, about 6 on average.
     assert 4.5 < np.mean(tight[0] - boxes[:, 0]) < 7.5 and np.max(tight[0] - boxes[:, 0]) <= 12.0
+
+
+def test_an_arm_sweeping_over_a_ball_at_rest_leaves_the_whole_ball_tracked():
+    """A recorded held-out episode (seed 2, zigzag pad): the hand passed over the grey ball, the sweep read as
+    motion, and the cut after it held only the ball's highlight for the rest of the grasp (IoU 0.50); the
+    ball still showed where it rested, as it did, and is its whole self again (0.96)."""
+    from services.perception import service
+    from services.perception.evaluation import record_episode, track_episode
+    from sim_robot.splits import generate
+
+    scene = generate("unseen-backgrounds", 12, 2)[9]
+    episode = record_episode(scene, 2 + 9)
+    perception = service.build_core(service.Settings())
+    row = track_episode(perception, episode, robot_masks=True)
+    assert row["track_iou"] > 0.85, row["ious"]
