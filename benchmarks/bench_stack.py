@@ -69,7 +69,9 @@ def main() -> None:
                          "verified_at": next((a.payload["attempt"] for a in attempts if a.payload["grasped"]), None),
                          "target_moved_m": round(moved, 3), "carried": moved >= REMOVED_M,
                          "others_carried": sorted(n for n, m in moved_m.items() if m >= REMOVED_M and n != scene.target),
-                         "events": [f"{e.kind}: {e.message}" for e in events],
+                         "events": [f"{e.kind}: {e.message}" + (f" ({e.payload['reasoning']})"
+                                                                 if e.payload.get("reasoning") else "")
+                                    for e in events],
                          "control_steps": sum(a.payload["steps"] for a in attempts),
                          "wall_s": round(time.perf_counter() - t0, 2)})
             r = rows[-1]

@@ -16,12 +16,12 @@ from .answers import BoxAnswer, Judgement
 from .backend import Answer
 from .categories import MODEL_PATH, CategoryModel
 from .embedding import Embedder
-from .language import LEFT_NOUN_SHARE, Matcher, Request, grasp_order, np_iou, parse_request, surest
+from .language import LEFT_NOUN_SHARE, Matcher, Request, grasp_order, parse_request, surest
 from .scene_vision import COLOUR_NAMES, SHAPE_WORD, SeenObject, SceneVision
 from .wrist_view import held_share
 
-SAME_PLACE_IOU = 0.4  # an object in the current image at the initial target's place is the same object
 SAME_COLOUR_MARGIN = 18.0  # CIELAB distance: an object this much further from a name than from its own is alike
+PUSH_REACH = 2.5  # a failed grasp moves the target at most this many of its sizes (centre to centre)
 
 
 class EmbeddedBackend:
@@ -62,19 +62,24 @@ class EmbeddedBackend:
         return options[-1]
 
     def _target_left(self, request: Request, initial: list[SeenObject], current: list[SeenObject]) -> list[SeenObject]:
-        """What is left of a one-object prompt's target: the object still at its place, or, when a failed grasp
-        pushed it, as many objects of its colour as there were at the start (a grasp takes one away; a push
-        only moves it, and its shape class may change if it tipped over, its colour does not)."""
+        """What is left of a one-object prompt's target: as many objects of its colour near its place as there
+        were at the start. A failed grasp pushes or tips the target a few centimetres (its shape class may
+        change, its colour does not); a grasp takes it away — to the drop zone, which may be in view — and
+        leaves one fewer there (the other of two red cans side by side stays and is not asked for)."""
         if not initial:
             return []
         target = self.matcher.best(request, initial)
         colour = COLOUR_NAMES.index(target.colour)
+        centre = (target.box[:2] + target.box[2:]) / 2
+        reach = PUSH_REACH * float(np.max(target.box[2:] - target.box[:2]))
 
-        def alike(objects: list[SeenObject]) -> list[SeenObject]:
-            return [o for o in objects if o.colour_distances[colour] <= o.colour_distances.min() + SAME_COLOUR_MARGIN]
+        def near(objects: list[SeenObject]) -> list[SeenObject]:
+            return [o for o in objects
+                    if o.colour_distances[colour] <= o.colour_distances.min() + SAME_COLOUR_MARGIN
+                    and np.linalg.norm((o.box[:2] + o.box[2:]) / 2 - centre) <= reach]
 
-        in_place = [o for o in alike(current) if np_iou(o.box, target.box) >= SAME_PLACE_IOU]
-        return in_place or (alike(current) if len(alike(current)) >= len(alike(initial)) else [])
+        left = near(current)
+        return left if len(left) >= len(near(initial)) else []
 
     # --------------------------------------------------------------------------------------------- sub-tasks
     def propose(self, prompt: str, initial_head: np.ndarray, current_head: np.ndarray) -> Answer:

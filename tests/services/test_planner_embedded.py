@@ -67,6 +67,7 @@ def test_completion_follows_what_is_left_on_the_table(make_planner):
 
 def test_a_pushed_target_is_not_done_a_removed_one_is(make_planner):
     from services.cli.demo import default_prompt
+    from sim_robot.expert import DROP_ZONE
 
     for scene in generate("single-unseen", 3, 0):
         prompt = default_prompt(scene)
@@ -78,7 +79,9 @@ def test_a_pushed_target_is_not_done_a_removed_one_is(make_planner):
             emu.set_object_pose(scene.target, pos + [0.0, 0.07, 0.0], quat)  # a failed grasp pushed it
             pushed = emu.render("head")
             assert planner.check_completion(prompt, initial, pushed).done is False, prompt
-            emu.set_object_pose(scene.target, evaluation.OFF_TABLE)
+            emu.set_object_pose(scene.target, DROP_ZONE, quat)  # grasped and placed
+            for _ in range(20):
+                emu.step(emu.last_action())
             assert planner.check_completion(prompt, initial, emu.render("head")).done is True, prompt
 
 
