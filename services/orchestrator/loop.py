@@ -1,6 +1,6 @@
 """One task, start to end: the paper's loop (§4.1, DESIGN.md §2) over the four services' APIs.
 
-    check completion ─ done ─► succeeded
+    check completion ─ done ─► succeeded (failed if attempts were made and none was verified)
       │ not done
     propose instruction ─► ground box ─► segment + start tracking
       ─► controller chunks, first k actions each, the tracker stepped on every control step
@@ -132,6 +132,11 @@ class GraspLoop:
                 self._emit("completion", "the prompt is done" if completion.done else "the prompt is not done yet",
                            done=completion.done, reasoning=completion.reasoning, raw_text=completion.trace.raw_text)
                 if completion.done:
+                    if grasp > 1 and task.grasps_succeeded == 0:
+                        # Attempts were made and none held: what the planner no longer sees was pushed or
+                        # knocked away, not grasped.
+                        return TaskStatus.FAILED, ("the planner sees nothing left to grasp, but no grasp was "
+                                                   "verified: the objects were pushed out of reach or out of view")
                     return TaskStatus.SUCCEEDED, ""
                 if grasp > task.max_grasps:
                     break

@@ -21,19 +21,22 @@ BOX = np.array([10.0, 8.0, 30.0, 24.0])
 
 
 class ScriptedPlanner:
-    """Done after `needed` verified grasps; `verdicts` are the verification answers in turn; the first
-    `ground_failures` groundings answer Unavailable."""
+    """Done after `needed` verified grasps, or from the `vanish_at`-th completion check on (the objects were
+    knocked out of view); `verdicts` are the verification answers in turn; the first `ground_failures`
+    groundings answer Unavailable."""
 
-    def __init__(self, verdicts=(True,), needed: int = 1, ground_failures: int = 0) -> None:
+    def __init__(self, verdicts=(True,), needed: int = 1, ground_failures: int = 0, vanish_at: int = 0) -> None:
         self.verdicts = list(verdicts)
         self.needed = needed
         self.verified = 0
         self.ground_failures = ground_failures
+        self.vanish_at = vanish_at
         self.calls: list[str] = []
 
     def check_completion(self, prompt, initial_head, current_head) -> Completion:
         self.calls.append("check_completion")
-        return Completion(self.verified >= self.needed, f"{self.verified} of {self.needed} grasped", TRACE)
+        gone = 0 < self.vanish_at <= self.calls.count("check_completion")
+        return Completion(gone or self.verified >= self.needed, f"{self.verified} of {self.needed} grasped", TRACE)
 
     def propose(self, prompt, initial_head, current_head) -> Proposal:
         self.calls.append("propose")

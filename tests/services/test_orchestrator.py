@@ -104,6 +104,17 @@ def test_an_attempt_never_verified_ends_at_its_step_limit_then_the_robot_resets_
     assert kinds.index("reset") < kinds.index("grounding", kinds.index("attempt"))
 
 
+def test_nothing_left_to_grasp_after_failed_attempts_is_a_failed_task_not_a_done_one(robot):
+    orch = _orchestrator(robot, ScriptedPlanner(verdicts=[], vanish_at=2))
+    try:
+        task, events = _run(orch, max_attempts_per_grasp=1, max_grasps=2)
+    finally:
+        orch.close()
+    assert task.status == TaskStatus.FAILED and task.attempts == 1
+    assert "no grasp was verified" in task.error
+    assert [e.payload["done"] for e in events if e.kind == "completion"] == [False, True]
+
+
 def test_a_box_with_nothing_in_it_fails_the_attempt_without_moving_the_arm(robot):
     orch = _orchestrator(robot, perception=BoxPerception(empty_boxes=1))
     try:
