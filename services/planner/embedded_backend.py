@@ -16,7 +16,7 @@ from .answers import BoxAnswer, Judgement
 from .backend import Answer
 from .categories import MODEL_PATH, CategoryModel
 from .embedding import Embedder
-from .language import LEFT_NOUN_SHARE, Matcher, Request, grasp_order, parse_request, surest
+from .language import LEFT_NOUN_SHARE, Matcher, Request, grasp_order, has_colour, parse_request, surest
 from .scene_vision import COLOUR_NAMES, SHAPE_WORD, SeenObject, SceneVision
 from .wrist_view import held_share
 
@@ -87,6 +87,11 @@ class EmbeddedBackend:
         if not objects:
             raise FailedPrecondition(f"no object on the table to grasp for {prompt!r}")
         request = parse_request(prompt)
+        if request.colours and not any(has_colour(o, c) for o in objects for c in request.colours):
+            # Grasping an object of another colour than the one asked for is worse than saying so: the object
+            # may be hidden behind another, or not on the table at all.
+            raise FailedPrecondition(f"nothing {'/'.join(sorted(request.colours))} is seen on the table for "
+                                     f"{prompt!r}; seen: {self._inventory(objects)}")
         candidates = self._relevant(request, objects)
         note = ""
         if not candidates:  # nothing fits the words: the closest object is still the best next grasp

@@ -85,6 +85,18 @@ def test_a_pushed_target_is_not_done_a_removed_one_is(make_planner):
             assert planner.check_completion(prompt, initial, emu.render("head")).done is True, prompt
 
 
+def test_a_prompt_for_a_colour_nothing_on_the_table_has_is_refused_not_grasped_otherwise(make_planner):
+    from dexgrasp_client.errors import FailedPrecondition
+
+    scene = generate("unseen-objects", 18, 0)[17]  # the orange mandarin is hidden behind a purple box
+    with Emulator(scene) as emu:
+        head = emu.render("head")
+    planner = make_planner(None)
+    with pytest.raises(FailedPrecondition, match="nothing orange is seen"):
+        planner.propose("grasp the orange fruit", head, head)  # not the pink yogurt, the closest in shape
+    assert "pink" in planner.propose("grasp the pink yogurt", head, head).instruction
+
+
 def test_verification_tells_a_held_object_from_a_dropped_one(make_planner):
     scene = generate("single-seen", 1, 0)[0]
     items = evaluation.eval_verification(scene, make_planner, seed=0)
