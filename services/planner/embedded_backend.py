@@ -81,17 +81,21 @@ class EmbeddedBackend:
         left = near(current)
         return left if len(left) >= len(near(initial)) else []
 
+    def _require_colour(self, request: Request, objects: list[SeenObject], text: str) -> None:
+        """Grasping an object of another colour than the one asked for is worse than saying so: the object may
+        be hidden behind another, or not there at all. (`ground` does not refuse: an instruction's place words
+        often find the object whose colour was named otherwise — refusing there cost 82.9 → 80.7 % grounding.)"""
+        if request.colours and not any(has_colour(o, c) for o in objects for c in request.colours):
+            raise FailedPrecondition(f"nothing {'/'.join(sorted(request.colours))} is seen on the table for "
+                                     f"{text!r}; seen: {self._inventory(objects)}")
+
     # --------------------------------------------------------------------------------------------- sub-tasks
     def propose(self, prompt: str, initial_head: np.ndarray, current_head: np.ndarray) -> Answer:
         objects = self._seen(current_head)
         if not objects:
             raise FailedPrecondition(f"no object on the table to grasp for {prompt!r}")
         request = parse_request(prompt)
-        if request.colours and not any(has_colour(o, c) for o in objects for c in request.colours):
-            # Grasping an object of another colour than the one asked for is worse than saying so: the object
-            # may be hidden behind another, or not on the table at all.
-            raise FailedPrecondition(f"nothing {'/'.join(sorted(request.colours))} is seen on the table for "
-                                     f"{prompt!r}; seen: {self._inventory(objects)}")
+        self._require_colour(request, objects, prompt)
         candidates = self._relevant(request, objects)
         note = ""
         if not candidates:  # nothing fits the words: the closest object is still the best next grasp
