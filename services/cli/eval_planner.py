@@ -24,7 +24,7 @@ def _run(args: argparse.Namespace) -> int:
         from sim_robot.splits import generate
 
         scenes = generate(args.split, args.count, args.seed)
-    tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    tasks = [t.strip() for t in args.tasks.split(",") if t.strip()] or list(evaluation.TASKS)
     unknown = set(tasks) - set(evaluation.TASKS)
     if unknown:
         print(f"unknown tasks {sorted(unknown)}; valid: {', '.join(evaluation.TASKS)}", file=sys.stderr)
@@ -71,8 +71,9 @@ def register(eval_subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--scenes", help="a scene file (docs/scenes.md) instead of a generated split")
     p.add_argument("--prompts", default=str(DEFAULT_PROMPTS), help="prompt file (examples/prompts/long_horizon.json)")
-    p.add_argument("--tasks", default="grounding,proposal,verification",
-                   help="comma-separated subset of grounding, proposal (with completion), verification")
+    p.add_argument("--tasks", default="",
+                   help="comma-separated subset (default: all) of grounding, proposal (with completion), target_completion "
+                        "(a one-object prompt: at the start, pushed, taken away), verification")
     p.add_argument("--no-background-image", action="store_true",
                    help="embedded: estimate the table from each image instead of an empty-table picture")
     p.add_argument("--out", help="write the full report (per_item, aggregated) here as JSON")

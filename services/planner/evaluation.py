@@ -6,6 +6,8 @@
   completion, proposes, grounds; the grounded object is taken off the table (as a successful grasp would),
   until the prompt is done. A proposal is correct when it grounds on an object the prompt selects that is
   still on the table; a completion check when it agrees with the ground truth.
+- target completion: a one-object prompt for each scene's target, checked at the start, after the target was
+  pushed a few centimetres (a failed grasp) and after it was taken away.
 - verification: scripted grasps of each scene's target (`sim_robot.expert`), judged after the lift (held or
   not, per the emulator) and again after the hand drops the object.
 Emulator imports stay inside functions: the planner core never loads MuJoCo.
@@ -30,7 +32,9 @@ IOU_THRESHOLD = 0.5
 MIN_VISIBLE_PIXELS = 150  # an object this small in the head image is too hidden to be named
 OFF_TABLE = np.array([3.0, 3.0, -2.0])  # where removed objects go: out of every camera's view
 VERIFY_HOLD_S = 1.0  # the hold test before judging (the paper's 20 s only matters for the controller)
-TASKS = ("grounding", "proposal", "verification")
+PUSH_M = 0.06  # how far a failed grasp pushes the target in the one-object completion check
+SETTLE_STEPS = 10  # control steps for a pushed object to settle
+TASKS = ("grounding", "proposal", "target_completion", "verification")
 
 
 @dataclass(frozen=True)
@@ -177,6 +181,40 @@ def eval_long_horizon(scene, spec: PromptSpec, make_planner: PlannerFactory, use
     return items
 
 
+def eval_target_completion(scene, make_planner: PlannerFactory, use_background: bool, seed: int) -> list[dict]:
+    """A one-object prompt for the scene's target ("Grasp the red soda can."), checked at the start (not done),
+    after a failed grasp pushed the target `PUSH_M` in a seeded direction (not done) and after it was taken
+    away (done)."""
+    from sim_robot.emulator import Emulator
+
+    target = scene.target or scene.objects[0].name
+    prompt = f"Grasp the {next(o.description for o in scene.objects if o.name == target)}."
+    angle = np.random.default_rng(seed).uniform(0, 2 * np.pi)
+    items = []
+    with Emulator(scene) as emu:
+        planner = make_planner(_empty_table(emu) if use_background else None)
+        initial = emu.render("head")
+        pos, quat = emu.object_pose(target)
+        cases = [("start", initial, False)]
+        emu.set_object_pose(target, pos + PUSH_M * np.array([np.cos(angle), np.sin(angle), 0.0]), quat)
+        for _ in range(SETTLE_STEPS):
+            emu.step(emu.last_action())
+        cases.append(("pushed", emu.render("head"), False))
+        emu.set_object_pose(target, OFF_TABLE)
+        cases.append(("removed", emu.render("head"), True))
+        for case, current, truth in cases:
+            item = {"task": "target_completion", "scene": scene.id, "condition": condition(scene), "object": target,
+                    "instruction": prompt, "case": case, "truth": truth}
+            try:
+                out = planner.check_completion(prompt, initial, current)
+                item.update(answer=out.done, correct=out.done == truth, reasoning=out.reasoning,
+                            latency_ms=out.trace.latency_ms)
+            except DexgraspError as exc:
+                item.update(error=str(exc), correct=False)
+            items.append(item)
+    return items
+
+
 def eval_verification(scene, make_planner: PlannerFactory, seed: int) -> list[dict]:
     from sim_robot.emulator import Emulator
     from sim_robot.expert import run_episode
@@ -210,7 +248,8 @@ def eval_verification(scene, make_planner: PlannerFactory, seed: int) -> list[di
 def aggregate(items: list[dict]) -> dict[str, dict[str, Any]]:
     """Accuracy per task and condition (and "all"), with counts and median latency."""
     keys = {"grounding": "grounding_accuracy", "proposal": "proposal_accuracy",
-            "completion": "completion_accuracy", "verification": "verification_accuracy"}
+            "completion": "completion_accuracy", "target_completion": "target_completion_accuracy",
+            "verification": "verification_accuracy"}
     out: dict[str, dict[str, Any]] = {}
     for cond in sorted({i["condition"] for i in items}) + ["all"]:
         mine = [i for i in items if cond == "all" or i["condition"] == cond]
@@ -249,6 +288,8 @@ def run(scenes: list, tasks: Iterable[str], make_planner: PlannerFactory, *, pro
             for spec in prompts:
                 if sum(spec.selects(o) for o in scene.objects) >= min_relevant:
                     items += eval_long_horizon(scene, spec, make_planner, use_background)
+        if "target_completion" in tasks:
+            items += eval_target_completion(scene, make_planner, use_background, seed + k)
         if "verification" in tasks:
             items += eval_verification(scene, make_planner, seed + k)
         progress(f"{k + 1}/{len(scenes)} scenes, {len(items)} items, {time.perf_counter() - start:.0f} s")

@@ -97,6 +97,14 @@ def test_a_prompt_for_a_colour_nothing_on_the_table_has_is_refused_not_grasped_o
     assert "pink" in planner.propose("grasp the pink yogurt", head, head).instruction
 
 
+def test_the_target_completion_benchmark_checks_start_push_and_removal(make_planner):
+    scene = generate("single-unseen", 1, 0)[0]
+    items = evaluation.eval_target_completion(scene, make_planner, use_background=False, seed=0)
+    assert [(i["case"], i["truth"]) for i in items] == [("start", False), ("pushed", False), ("removed", True)]
+    assert all(i["correct"] for i in items), items
+    assert evaluation.aggregate(items)["all"]["target_completion_count"] == 3
+
+
 def test_verification_tells_a_held_object_from_a_dropped_one(make_planner):
     scene = generate("single-seen", 1, 0)[0]
     items = evaluation.eval_verification(scene, make_planner, seed=0)
