@@ -72,8 +72,8 @@ def register(eval_subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scenes", help="a scene file (docs/scenes.md) instead of a generated split")
     p.add_argument("--prompts", default=str(DEFAULT_PROMPTS), help="prompt file (examples/prompts/long_horizon.json)")
     p.add_argument("--tasks", default="",
-                   help="comma-separated subset (default: all) of grounding, proposal (with completion), target_completion "
-                        "(a one-object prompt: at the start, pushed, taken away), verification")
+                   help="comma-separated subset (default: all) of grounding, proposal (with completion), "
+                        "target_completion (a one-object prompt: at the start, pushed, taken away), verification")
     p.add_argument("--no-background-image", action="store_true",
                    help="embedded: estimate the table from each image instead of an empty-table picture")
     p.add_argument("--out", help="write the full report (per_item, aggregated) here as JSON")
