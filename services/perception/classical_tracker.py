@@ -236,6 +236,9 @@ class ClassicalTrack:
         crop = image[y1:y2, x1:x2]
         seen = self.rest_mask[y1:y2, x1:x2] & unchanged[y1:y2, x1:x2]
         if self._robot is not None:
+            # Told where the robot is, a rest pixel that only darkened and is not the robot is the object in
+            # the hand's shadow (without the robot mask it may be a dark finger over it: counted hidden).
+            seen |= self.rest_mask[y1:y2, x1:x2] & _darkened(crop, self.rest_image[y1:y2, x1:x2])
             seen &= ~self._robot[y1:y2, x1:x2]
         seen = _without_specks(seen, t.speck_px)
         if np.count_nonzero(seen) < t.min_visible_px:
@@ -394,6 +397,15 @@ def _same(image: np.ndarray, before: np.ndarray, level: int) -> np.ndarray:
     """Pixels whose every channel is within `level` of `before`."""
     change = cv2.absdiff(image, before)
     return cv2.max(cv2.max(change[..., 0], change[..., 1]), change[..., 2]) <= level
+
+
+def _darkened(image: np.ndarray, before: np.ndarray, least: float = 0.25) -> np.ndarray:
+    """Pixels darker than `before` in every channel by about one factor (a shadow keeps the hue), at least
+    by `least` of their brightness."""
+    a, b = image.astype(np.float32) + 1.0, before.astype(np.float32) + 1.0
+    ratio = a / b
+    low, high = ratio.min(axis=2), ratio.max(axis=2)
+    return (high <= 1.0 - least) & (high - low <= 0.25)
 
 
 def _without_specks(mask: np.ndarray, least: int) -> np.ndarray:

@@ -108,6 +108,17 @@ def test_a_fully_hidden_object_gives_an_empty_mask_and_comes_back():
     assert iou(mask, truth) > 0.9
 
 
+def test_told_where_the_robot_is_the_object_in_its_shadow_is_still_the_object():
+    track = _start()
+    for x in range(40, 80, 6):  # the arm slides in from the left, its shadow 8 px ahead of it
+        arm, shadow = _bar(x - 40, x), _bar(x, x + 8)
+        image, truth = _frame((80, 60), arm=arm)
+        image[shadow] = (image[shadow] * 0.6).astype(np.uint8)
+        mask, _ = track.step(image, arm)
+    assert iou(mask, truth) > 0.9
+    assert (mask & shadow & truth).sum() > 0.9 * (shadow & truth).sum()
+
+
 def test_the_colour_model_is_undecided_on_colours_it_never_saw_and_can_judge_against_arrivals():
     image, truth = _frame((80, 60))
     bins = colour_bins(image)
