@@ -205,13 +205,7 @@ def eval_target_completion(scene, make_planner: PlannerFactory, use_background: 
         for case, current, truth in cases:
             item = {"task": "target_completion", "scene": scene.id, "condition": condition(scene), "object": target,
                     "instruction": prompt, "case": case, "truth": truth}
-            try:
-                out = planner.check_completion(prompt, initial, current)
-                item.update(answer=out.done, correct=out.done == truth, reasoning=out.reasoning,
-                            latency_ms=out.trace.latency_ms)
-            except DexgraspError as exc:
-                item.update(error=str(exc), correct=False)
-            items.append(item)
+            items.append(_judged(item, lambda: planner.check_completion(prompt, initial, current), "done"))
     return items
 
 
@@ -235,14 +229,21 @@ def eval_verification(scene, make_planner: PlannerFactory, seed: int) -> list[di
         for case, head, wrist, truth in cases:
             item = {"task": "verification", "scene": scene.id, "condition": condition(scene), "object": target,
                     "case": case, "expert_success": result.success, "truth": truth}
-            try:
-                out = planner.verify(instruction, head, wrist)
-                item.update(answer=out.success, correct=out.success == truth, reasoning=out.reasoning,
-                            latency_ms=out.trace.latency_ms)
-            except DexgraspError as exc:
-                item.update(error=str(exc), correct=False)
-            items.append(item)
+            items.append(_judged(item, lambda: planner.verify(instruction, head, wrist), "success"))
     return items
+
+
+def _judged(item: dict, ask: Callable[[], Any], verdict: str) -> dict:
+    """The item with the planner's yes/no answer (its `verdict` field) scored against `item["truth"]`, or the
+    error it gave."""
+    try:
+        out = ask()
+        answer = getattr(out, verdict)
+        item.update(answer=answer, correct=answer == item["truth"], reasoning=out.reasoning,
+                    latency_ms=out.trace.latency_ms)
+    except DexgraspError as exc:
+        item.update(error=str(exc), correct=False)
+    return item
 
 
 def aggregate(items: list[dict]) -> dict[str, dict[str, Any]]:
