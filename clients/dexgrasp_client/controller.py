@@ -58,6 +58,7 @@ class ControllerDescription:
     mask_width: int
     mask_height: int
     joint_names: list[str] = field(default_factory=list)
+    noise_scale: float = 1.0  # DDIM's starting-noise scale (1: the learnt distribution, < 1: nearer its mode)
 
     @property
     def step_period_s(self) -> float:
@@ -77,7 +78,7 @@ class ControllerDescription:
             model_id=self.model_id, preset=self.preset, horizon=self.horizon, action_dim=self.action_dim,
             state_dim=self.state_dim, control_hz=self.control_hz, execute_steps=self.execute_steps,
             inference_steps=self.inference_steps, mask_width=self.mask_width, mask_height=self.mask_height,
-            joint_names=self.joint_names,
+            joint_names=self.joint_names, noise_scale=self.noise_scale,
             images=[pb.ImageInput(camera_id=i.camera_id, width=i.width, height=i.height, encodings=i.encodings)
                     for i in self.images])
 
@@ -86,7 +87,7 @@ class ControllerDescription:
         images = [ImageInput(i.camera_id, i.width, i.height, tuple(i.encodings)) for i in msg.images]
         return cls(msg.model_id, msg.preset, msg.horizon, msg.action_dim, msg.state_dim, msg.control_hz,
                    msg.execute_steps, msg.inference_steps, images, msg.mask_width, msg.mask_height,
-                   list(msg.joint_names))
+                   list(msg.joint_names), msg.noise_scale)
 
 
 def seed_to_wire(seed: int | None) -> int:

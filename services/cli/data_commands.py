@@ -39,10 +39,13 @@ def _eval_grasp(args: argparse.Namespace) -> int:
     if args.policy == POLICY_NAME:
         policy = ControllerPolicyFactory(controller=args.controller, checkpoint=args.checkpoint or "",
                                          token=os.environ.get("DEXGRASP_TOKEN", ""), masks=args.masks,
-                                         perception=args.perception)
+                                         perception=args.perception, execute_steps=args.execute_steps,
+                                         noise_scale=args.noise_scale)
         resolution = resolution or policy.resolution()
-    elif args.controller != "local" or args.checkpoint or args.masks != "ground-truth":
-        raise InvalidArgument("--controller, --checkpoint and --masks apply to --policy controller")
+    elif (args.controller != "local" or args.checkpoint or args.masks != "ground-truth" or args.execute_steps
+          or args.noise_scale is not None):
+        raise InvalidArgument("--controller, --checkpoint, --masks, --execute-steps and --noise-scale apply to "
+                              "--policy controller")
     try:
         if args.scenes:
             from sim_robot.scene import load_scenes
@@ -117,6 +120,12 @@ def register_eval(ev: argparse._SubParsersAction) -> None:
                         "the robot's own arm and hand are seen)")
     p.add_argument("--perception", default="local",
                    help="with --masks perception: 'local' (in-process, default backends) or grpc://HOST:PORT")
+    p.add_argument("--execute-steps", dest="execute_steps", type=int, default=0,
+                   help="with --policy controller: actions executed per chunk before the next prediction "
+                        "(0: the checkpoint's receding horizon)")
+    p.add_argument("--noise-scale", dest="noise_scale", type=float, default=None,
+                   help="with a local controller: scale of DDIM's starting noise, 0..1 (1: the learnt "
+                        "distribution; default: the checkpoint's)")
     source = p.add_mutually_exclusive_group(required=True)
     source.add_argument("--split", choices=list(SPLIT_NAMES))
     source.add_argument("--scenes", help="a scene file (.json/.yaml, one scene or a list) instead of a split")

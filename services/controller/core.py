@@ -110,7 +110,7 @@ class ControllerCore:
             model_id=info.model_id, preset=info.preset, horizon=info.horizon, action_dim=info.action_dim,
             state_dim=info.state_dim, control_hz=info.control_hz, execute_steps=self._execute_steps,
             inference_steps=info.inference_steps, images=images, mask_width=info.mask_size[0],
-            mask_height=info.mask_size[1], joint_names=list(info.joint_names))
+            mask_height=info.mask_size[1], joint_names=list(info.joint_names), noise_scale=info.noise_scale)
 
     def predict(self, observation: Observation, mask: np.ndarray, seed: int | None = None) -> ActionChunk:
         received = time.perf_counter()

@@ -40,6 +40,7 @@ class PolicyInfo:
     image_sizes: dict[str, tuple[int, int]]  # camera -> (width, height) the model expects as input
     mask_size: tuple[int, int]  # (width, height): the head image's
     joint_names: list[str]
+    noise_scale: float
 
 
 @dataclass
@@ -116,7 +117,8 @@ class DiffusionPolicy:
         return PolicyInfo(model_id=self.model_id, preset=c.preset, horizon=c.horizon, action_dim=c.action_dim,
                           state_dim=c.state_dim, execute_steps=c.execute_steps, inference_steps=c.inference_steps,
                           control_hz=c.control_hz, image_sizes=dict(self.camera_sizes),
-                          mask_size=self.camera_sizes["head"], joint_names=list(self.joint_names))
+                          mask_size=self.camera_sizes["head"], joint_names=list(self.joint_names),
+                          noise_scale=c.noise_scale)
 
     def validate(self, head: np.ndarray, wrist: np.ndarray, state: np.ndarray, mask: np.ndarray) -> None:
         """Checks one observation ([H, W, 3] ...) or a batch ([B, H, W, 3] ...); raises InvalidArgument."""
@@ -181,7 +183,7 @@ class DiffusionPolicy:
         t2 = time.perf_counter()
         observation = self.model.observation(head_tokens, wrist_tokens, mask, state)
         c = self.config
-        noise = initial_noise(batch.head.shape[0], c.horizon, c.action_dim, batch.seeds, self.device)
+        noise = c.noise_scale * initial_noise(batch.head.shape[0], c.horizon, c.action_dim, batch.seeds, self.device)
         chunk = sample(self.model.dit, observation, self.scheduler, noise, c.inference_steps)
         actions = self.normalizer.decode_actions(chunk.float(), raw_state).cpu().numpy().astype(np.float32)
         t3 = time.perf_counter()

@@ -49,6 +49,10 @@ class ControllerConfig:
     # diffusers DDIMScheduler, the paper's table
     train_steps: int = 50
     inference_steps: int = 16
+    # Scale of DDIM's starting noise: 1 samples the learnt distribution (the paper); below 1 the chunk is drawn
+    # nearer its mode. Inference only. On the CPU checkpoint 0.5 lifted 64 of 100 single-unseen objects at the
+    # first attempt against 47 at 1 (docs/controller.md).
+    noise_scale: float = 1.0
     beta_start: float = 1e-4
     beta_end: float = 0.02
     beta_schedule: str = "squaredcos_cap_v2"
@@ -69,6 +73,8 @@ class ControllerConfig:
         if not 0 < self.inference_steps <= self.train_steps:
             raise InvalidArgument(f"inference_steps {self.inference_steps} must be in 1..train_steps "
                                   f"({self.train_steps})")
+        if not 0.0 <= self.noise_scale <= 1.0:
+            raise InvalidArgument(f"noise_scale {self.noise_scale} must be in 0..1 (1: the learnt distribution)")
         check_action_frame(self.action_frame)
         if self.prediction_type not in PREDICTION_TYPES:
             raise InvalidArgument(f"prediction_type {self.prediction_type!r}: use one of {list(PREDICTION_TYPES)} "
@@ -90,7 +96,7 @@ class ControllerConfig:
 
 
 _CPU_LEARNING = dict(horizon=32, action_frame="state-relative", prediction_type="v_prediction", attn_dropout=0.0,
-                     summary_token=True)
+                     summary_token=True, noise_scale=0.5)
 
 PRESETS: dict[str, ControllerConfig] = {
     c.preset: c

@@ -35,7 +35,10 @@ def load_policy(settings: Settings):
 
         token = settings.features_token.get_secret_value() if settings.features_token else None
         features = FeaturesClient(settings.features, token=token)
-    return DiffusionPolicy.from_checkpoint(path, device=settings.device, features=features)
+    policy = DiffusionPolicy.from_checkpoint(path, device=settings.device, features=features)
+    if settings.noise_scale is not None:
+        policy.config = policy.config.replace(noise_scale=settings.noise_scale)  # checked like a preset's
+    return policy
 
 
 def build_core(settings: Settings) -> ControllerCore:
@@ -71,7 +74,8 @@ def build(settings: Settings) -> ServiceParts:
     core = build_core(settings)
     desc = core.describe()
     log.info(f"controller model {desc.model_id!r} (preset {desc.preset}, H={desc.horizon}, "
-             f"execute {desc.execute_steps}, {desc.inference_steps} DDIM steps) on {settings.device}, "
+             f"execute {desc.execute_steps}, {desc.inference_steps} DDIM steps, noise scale "
+             f"{desc.noise_scale:g}) on {settings.device}, "
              f"batches of ≤{settings.max_batch} within {settings.max_wait_ms:g} ms")
     return parts(core)
 

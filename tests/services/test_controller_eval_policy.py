@@ -39,6 +39,15 @@ def test_local_controller_runs_an_episode_chunk_by_chunk(checkpoint):
     assert factory.api().stats().requests == 3  # one observation sent per 6 executed actions
 
 
+def test_the_receding_horizon_can_be_chosen_for_an_evaluation(checkpoint):
+    factory = ControllerPolicyFactory(checkpoint=str(checkpoint), torch_threads=1, execute_steps=4)
+    before = factory.api().stats().requests  # the controller is shared with the other tests' factories
+    _evaluate(factory)
+    assert factory.api().stats().requests - before == 4  # 4 + 4 + 4 + 2 of the 14 steps
+    with pytest.raises(InvalidArgument, match="execute_steps 99 outside"):
+        _evaluate(ControllerPolicyFactory(checkpoint=str(checkpoint), torch_threads=1, execute_steps=99))
+
+
 def test_served_controller_gives_the_same_episode(checkpoint):
     settings = controller_service.Settings(grpc_port=0, http_port=0, checkpoint=checkpoint, torch_threads=1)
     running = RunningService(settings, controller_service.build(settings))

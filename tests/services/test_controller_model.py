@@ -41,7 +41,7 @@ def test_paper_preset_matches_the_papers_table():
     assert (c.beta_start, c.beta_end, c.clip_sample, c.set_alpha_to_one, c.steps_offset) == (1e-4, 0.02, True, True, 0)
     scheduler = make_scheduler(c)
     assert scheduler.config.num_train_timesteps == 50 and scheduler.config.prediction_type == "epsilon"
-    assert c.action_frame == "absolute"
+    assert c.action_frame == "absolute" and c.noise_scale == 1.0
 
 
 def test_cpu_presets_differ_from_the_paper_only_where_measured():
@@ -49,7 +49,7 @@ def test_cpu_presets_differ_from_the_paper_only_where_measured():
     for name in ("cpu", "cpu-trainable"):
         c = PRESETS[name]
         assert (c.horizon, c.action_frame, c.prediction_type) == (32, "state-relative", "v_prediction")
-        assert (c.attn_dropout, c.summary_token) == (0.0, True)
+        assert (c.attn_dropout, c.summary_token, c.noise_scale) == (0.0, True, 0.5)
         same = ("train_steps", "inference_steps", "beta_schedule", "beta_start", "beta_end", "clip_sample",
                 "set_alpha_to_one", "steps_offset", "execute_steps", "control_hz", "action_dim", "state_dim")
         assert {k: c.to_json()[k] for k in same} == {k: paper[k] for k in same}
@@ -195,6 +195,27 @@ def test_predict_returns_a_chunk_per_sample_with_timing(tiny_policy):
     assert set(timing) == {"preprocess", "features", "inference"} and all(v >= 0 for v in timing.values())
     again, _ = tiny_policy.predict(_batch(tiny_policy))
     assert np.array_equal(actions, again)  # seeded samples are reproducible
+
+
+def test_noise_scale_draws_chunks_nearer_the_mode(tiny_policy):
+    one = _batch(tiny_policy, n=1)
+    twice = PolicyBatch(*(np.concatenate([a, a]) for a in (one.head, one.wrist, one.state, one.mask)), seeds=[3, 4])
+
+    def spread(policy):  # how far two seeds' chunks of the same observation lie apart
+        actions, _ = policy.predict(twice)
+        return float(np.abs(actions[0] - actions[1]).mean())
+
+    scaled = DiffusionPolicy(tiny_policy.model, tiny_policy.normalizer, camera_sizes=tiny_policy.camera_sizes,
+                             joint_names=tiny_policy.joint_names, model_id="scaled")
+    spreads = []
+    for scale in (1.0, 0.5, 0.0):
+        scaled.config = tiny_policy.config.replace(noise_scale=scale)
+        assert scaled.info().noise_scale == scale
+        spreads.append(spread(scaled))
+    # No starting noise: DDIM (η = 0) gives one chunk whatever the seed.
+    assert spreads[0] > spreads[1] > spreads[2] == 0.0
+    with pytest.raises(InvalidArgument, match="noise_scale 1.5 must be in 0..1"):
+        tiny_config(noise_scale=1.5)
 
 
 def test_checkpoint_round_trip_is_safetensors_and_json(tiny_policy, tmp_path):

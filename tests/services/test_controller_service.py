@@ -19,6 +19,7 @@ from dexgrasp_client.types import Observation
 from services.common.process import RunningService
 from services.controller import service as controller_service
 from services.controller.core import ControllerCore
+from services.controller.presets import PRESETS
 from services.controller.random_init import TINY_OVERRIDES, save_random_checkpoint
 from sim_robot.spec import ROBOT
 
@@ -82,6 +83,7 @@ def test_describe_is_the_handshake(controller):
     assert desc.image_sizes == SIZES and desc.mask_size == (W, H)
     assert desc.joint_names == list(ROBOT.joint_names)
     assert desc.preset == "cpu" and desc.model_id
+    assert desc.noise_scale == PRESETS["cpu"].noise_scale  # the checkpoint's
     assert all(image.encodings for image in desc.images)
 
 
@@ -269,6 +271,18 @@ def test_close_fails_what_is_queued_and_refuses_new_requests(gated):
 def test_a_missing_checkpoint_fails_at_start_with_directions(tmp_path):
     with pytest.raises(FailedPrecondition, match=r"does not exist; train one with `dexgrasp train"):
         controller_service.build_core(_settings(tmp_path / "nowhere"))
+
+
+def test_the_noise_scale_of_a_checkpoint_can_be_overridden_when_served(checkpoint):
+    core = controller_service.build_core(_settings(checkpoint, noise_scale=0.0))
+    try:
+        assert core.describe().noise_scale == 0.0
+        chunks = [core.predict(_observation(), _mask(), seed=s).actions for s in (1, 2)]
+        assert np.array_equal(*chunks), "no starting noise: the seed does not matter"
+    finally:
+        core.close()
+    with pytest.raises(InvalidArgument, match="noise_scale 2.0 must be in 0..1"):
+        controller_service.build_core(_settings(checkpoint, noise_scale=2.0))
 
 
 def test_settings_are_validated(checkpoint):

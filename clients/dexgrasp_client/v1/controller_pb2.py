@@ -25,7 +25,7 @@ _sym_db = _symbol_database.Default()
 from . import common_pb2 as dexgrasp_dot_v1_dot_common__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1c\x64\x65xgrasp/v1/controller.proto\x12\x0b\x64\x65xgrasp.v1\x1a\x18\x64\x65xgrasp/v1/common.proto\"\x1b\n\x19\x44\x65scribeControllerRequest\"m\n\nImageInput\x12\x11\n\tcamera_id\x18\x01 \x01(\t\x12\r\n\x05width\x18\x02 \x01(\r\x12\x0e\n\x06height\x18\x03 \x01(\r\x12-\n\tencodings\x18\x04 \x03(\x0e\x32\x1a.dexgrasp.v1.ImageEncoding\"\x9c\x02\n\x15\x43ontrollerDescription\x12\x10\n\x08model_id\x18\x01 \x01(\t\x12\x0f\n\x07horizon\x18\x02 \x01(\r\x12\x12\n\naction_dim\x18\x03 \x01(\r\x12\x11\n\tstate_dim\x18\x04 \x01(\r\x12\x12\n\ncontrol_hz\x18\x05 \x01(\x01\x12\x15\n\rexecute_steps\x18\x06 \x01(\r\x12\x17\n\x0finference_steps\x18\x07 \x01(\r\x12\'\n\x06images\x18\x08 \x03(\x0b\x32\x17.dexgrasp.v1.ImageInput\x12\x12\n\nmask_width\x18\t \x01(\r\x12\x13\n\x0bmask_height\x18\n \x01(\r\x12\x13\n\x0bjoint_names\x18\x0b \x03(\t\x12\x0e\n\x06preset\x18\x0c \x01(\t\"u\n\x0ePredictRequest\x12-\n\x0bobservation\x18\x01 \x01(\x0b\x32\x18.dexgrasp.v1.Observation\x12&\n\x0btarget_mask\x18\x02 \x01(\x0b\x32\x11.dexgrasp.v1.Mask\x12\x0c\n\x04seed\x18\x03 \x01(\x03\x32\xf3\x01\n\x11\x43ontrollerService\x12V\n\x08\x44\x65scribe\x12&.dexgrasp.v1.DescribeControllerRequest\x1a\".dexgrasp.v1.ControllerDescription\x12@\n\x07Predict\x12\x1b.dexgrasp.v1.PredictRequest\x1a\x18.dexgrasp.v1.ActionChunk\x12\x44\n\x07\x43ontrol\x12\x1b.dexgrasp.v1.PredictRequest\x1a\x18.dexgrasp.v1.ActionChunk(\x01\x30\x01\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1c\x64\x65xgrasp/v1/controller.proto\x12\x0b\x64\x65xgrasp.v1\x1a\x18\x64\x65xgrasp/v1/common.proto\"\x1b\n\x19\x44\x65scribeControllerRequest\"m\n\nImageInput\x12\x11\n\tcamera_id\x18\x01 \x01(\t\x12\r\n\x05width\x18\x02 \x01(\r\x12\x0e\n\x06height\x18\x03 \x01(\r\x12-\n\tencodings\x18\x04 \x03(\x0e\x32\x1a.dexgrasp.v1.ImageEncoding\"\xb1\x02\n\x15\x43ontrollerDescription\x12\x10\n\x08model_id\x18\x01 \x01(\t\x12\x0f\n\x07horizon\x18\x02 \x01(\r\x12\x12\n\naction_dim\x18\x03 \x01(\r\x12\x11\n\tstate_dim\x18\x04 \x01(\r\x12\x12\n\ncontrol_hz\x18\x05 \x01(\x01\x12\x15\n\rexecute_steps\x18\x06 \x01(\r\x12\x17\n\x0finference_steps\x18\x07 \x01(\r\x12\'\n\x06images\x18\x08 \x03(\x0b\x32\x17.dexgrasp.v1.ImageInput\x12\x12\n\nmask_width\x18\t \x01(\r\x12\x13\n\x0bmask_height\x18\n \x01(\r\x12\x13\n\x0bjoint_names\x18\x0b \x03(\t\x12\x0e\n\x06preset\x18\x0c \x01(\t\x12\x13\n\x0bnoise_scale\x18\r \x01(\x01\"u\n\x0ePredictRequest\x12-\n\x0bobservation\x18\x01 \x01(\x0b\x32\x18.dexgrasp.v1.Observation\x12&\n\x0btarget_mask\x18\x02 \x01(\x0b\x32\x11.dexgrasp.v1.Mask\x12\x0c\n\x04seed\x18\x03 \x01(\x03\x32\xf3\x01\n\x11\x43ontrollerService\x12V\n\x08\x44\x65scribe\x12&.dexgrasp.v1.DescribeControllerRequest\x1a\".dexgrasp.v1.ControllerDescription\x12@\n\x07Predict\x12\x1b.dexgrasp.v1.PredictRequest\x1a\x18.dexgrasp.v1.ActionChunk\x12\x44\n\x07\x43ontrol\x12\x1b.dexgrasp.v1.PredictRequest\x1a\x18.dexgrasp.v1.ActionChunk(\x01\x30\x01\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -37,9 +37,9 @@ if not _descriptor._USE_C_DESCRIPTORS:
   _globals['_IMAGEINPUT']._serialized_start=100
   _globals['_IMAGEINPUT']._serialized_end=209
   _globals['_CONTROLLERDESCRIPTION']._serialized_start=212
-  _globals['_CONTROLLERDESCRIPTION']._serialized_end=496
-  _globals['_PREDICTREQUEST']._serialized_start=498
-  _globals['_PREDICTREQUEST']._serialized_end=615
-  _globals['_CONTROLLERSERVICE']._serialized_start=618
-  _globals['_CONTROLLERSERVICE']._serialized_end=861
+  _globals['_CONTROLLERDESCRIPTION']._serialized_end=517
+  _globals['_PREDICTREQUEST']._serialized_start=519
+  _globals['_PREDICTREQUEST']._serialized_end=636
+  _globals['_CONTROLLERSERVICE']._serialized_start=639
+  _globals['_CONTROLLERSERVICE']._serialized_end=882
 # @@protoc_insertion_point(module_scope)

@@ -24,7 +24,7 @@ class ImageInput(_message.Message):
     def __init__(self, camera_id: _Optional[str] = ..., width: _Optional[int] = ..., height: _Optional[int] = ..., encodings: _Optional[_Iterable[_Union[_common_pb2.ImageEncoding, str]]] = ...) -> None: ...
 
 class ControllerDescription(_message.Message):
-    __slots__ = ("model_id", "horizon", "action_dim", "state_dim", "control_hz", "execute_steps", "inference_steps", "images", "mask_width", "mask_height", "joint_names", "preset")
+    __slots__ = ("model_id", "horizon", "action_dim", "state_dim", "control_hz", "execute_steps", "inference_steps", "images", "mask_width", "mask_height", "joint_names", "preset", "noise_scale")
     MODEL_ID_FIELD_NUMBER: _ClassVar[int]
     HORIZON_FIELD_NUMBER: _ClassVar[int]
     ACTION_DIM_FIELD_NUMBER: _ClassVar[int]
@@ -37,6 +37,7 @@ class ControllerDescription(_message.Message):
     MASK_HEIGHT_FIELD_NUMBER: _ClassVar[int]
     JOINT_NAMES_FIELD_NUMBER: _ClassVar[int]
     PRESET_FIELD_NUMBER: _ClassVar[int]
+    NOISE_SCALE_FIELD_NUMBER: _ClassVar[int]
     model_id: str
     horizon: int
     action_dim: int
@@ -49,7 +50,8 @@ class ControllerDescription(_message.Message):
     mask_height: int
     joint_names: _containers.RepeatedScalarFieldContainer[str]
     preset: str
-    def __init__(self, model_id: _Optional[str] = ..., horizon: _Optional[int] = ..., action_dim: _Optional[int] = ..., state_dim: _Optional[int] = ..., control_hz: _Optional[float] = ..., execute_steps: _Optional[int] = ..., inference_steps: _Optional[int] = ..., images: _Optional[_Iterable[_Union[ImageInput, _Mapping]]] = ..., mask_width: _Optional[int] = ..., mask_height: _Optional[int] = ..., joint_names: _Optional[_Iterable[str]] = ..., preset: _Optional[str] = ...) -> None: ...
+    noise_scale: float
+    def __init__(self, model_id: _Optional[str] = ..., horizon: _Optional[int] = ..., action_dim: _Optional[int] = ..., state_dim: _Optional[int] = ..., control_hz: _Optional[float] = ..., execute_steps: _Optional[int] = ..., inference_steps: _Optional[int] = ..., images: _Optional[_Iterable[_Union[ImageInput, _Mapping]]] = ..., mask_width: _Optional[int] = ..., mask_height: _Optional[int] = ..., joint_names: _Optional[_Iterable[str]] = ..., preset: _Optional[str] = ..., noise_scale: _Optional[float] = ...) -> None: ...
 
 class PredictRequest(_message.Message):
     __slots__ = ("observation", "target_mask", "seed")
