@@ -50,8 +50,9 @@ class ControllerConfig:
     train_steps: int = 50
     inference_steps: int = 16
     # Scale of DDIM's starting noise: 1 samples the learnt distribution (the paper); below 1 the chunk is drawn
-    # nearer its mode. Inference only. On the CPU checkpoint 0.5 lifted 64 of 100 single-unseen objects at the
-    # first attempt against 47 at 1 (docs/controller.md).
+    # nearer its mode. Inference only, and a property of the weights: on the shipped `cpu` checkpoint 0.5 lifted
+    # 64 of 100 single-unseen objects at the first attempt against 47 at 1; the `cpu-trainable` run lost at 0.5
+    # (9 against 18), so it keeps 1 (docs/controller.md).
     noise_scale: float = 1.0
     beta_start: float = 1e-4
     beta_end: float = 0.02
@@ -96,7 +97,7 @@ class ControllerConfig:
 
 
 _CPU_LEARNING = dict(horizon=32, action_frame="state-relative", prediction_type="v_prediction", attn_dropout=0.0,
-                     summary_token=True, noise_scale=0.5)
+                     summary_token=True)
 
 PRESETS: dict[str, ControllerConfig] = {
     c.preset: c
@@ -106,7 +107,7 @@ PRESETS: dict[str, ControllerConfig] = {
                          mask_vit_layers=4, mask_vit_heads=12),
         ControllerConfig(preset="cpu", hidden=128, layers=4, heads=4, mlp_ratio=2.0,
                          head_encoder=PATCH_DESCRIPTORS, wrist_encoder=PATCH_DESCRIPTORS, image_size=112,
-                         mask_vit_layers=2, mask_vit_heads=4, **_CPU_LEARNING),
+                         mask_vit_layers=2, mask_vit_heads=4, noise_scale=0.5, **_CPU_LEARNING),
         ControllerConfig(preset="cpu-trainable", hidden=128, layers=4, heads=4, mlp_ratio=2.0,
                          head_encoder=CONV_SMALL, wrist_encoder=CONV_SMALL, image_size=112,
                          mask_vit_layers=2, mask_vit_heads=4, **_CPU_LEARNING),
