@@ -148,6 +148,36 @@ class EvalSettings:
     resolution: tuple[int, int] | None = None  # camera size for observing policies; None: the spec's
 
 
+class _Approach:
+    """How near an attempt's hand came to its target: why a failed attempt failed (the hand stopped short,
+    closed beside the object, or touched it and did not lift it)."""
+
+    def __init__(self) -> None:
+        self.closest_m = float("inf")
+        self.offset = np.zeros(3)  # grasp site minus the target's centre, world frame, at the closest
+        self.parts_touching = 0
+        self.closure = 0.0
+
+    def update(self, emulator: "Emulator", target: str) -> None:
+        from sim_robot.spec import ROBOT
+
+        site, _ = emulator.grasp_site_pose()
+        centre, _ = emulator.object_pose(target)
+        distance = float(np.linalg.norm(site - centre))
+        if distance < self.closest_m:
+            self.closest_m, self.offset = distance, site - centre
+        self.parts_touching = max(self.parts_touching, len(emulator.hand_touching(target)))
+        fingers = slice(ROBOT.joint_names.index("index"), ROBOT.dof)  # index … little
+        q = emulator.state()[fingers]
+        lo, hi = ROBOT.lower[fingers], ROBOT.upper[fingers]
+        self.closure = max(self.closure, float(np.mean((q - lo) / (hi - lo))))
+
+    def summary(self) -> dict[str, Any]:
+        return {"closest_m": round(self.closest_m, 4), "offset_at_closest_m": np.round(self.offset, 4).tolist(),
+                "hand_parts_touching": self.parts_touching,
+                "fingers_closed": round(self.closure, 3)}
+
+
 class _EpisodeRun:
     """One episode's emulator, policy and attempt bookkeeping inside a lockstep group."""
 
@@ -169,6 +199,7 @@ class _EpisodeRun:
         self.success = False
         self.finished = False
         self.reasons: list[str] = []
+        self.approaches: list[dict[str, Any]] = []
         self._start_attempt()
         self.wall_s = time.perf_counter() - t0
 
@@ -178,6 +209,7 @@ class _EpisodeRun:
         self.started_at = self.em.sim_time  # the emulator's clock runs on across robot resets
         self.lifted_for = 0
         self.last_action = self.em.state()
+        self.approach = _Approach()
         self.policy.reset(self.em, self.spec.target)
 
     def _observe(self) -> PolicyObservation:
@@ -196,6 +228,7 @@ class _EpisodeRun:
         self.em.step(action)
         self.last_action = action
         self.steps += 1
+        self.approach.update(self.em, self.spec.target)
         done = self.policy.done
         if done is None:
             truth = self.em.ground_truth()[self.spec.target]
@@ -213,6 +246,7 @@ class _EpisodeRun:
         ok, reason = hold_test(self.em, self.spec.target, self.last_action, seconds=hold)
         self.sim_time += self.em.sim_time - self.started_at
         self.reasons.append(reason)
+        self.approaches.append(self.approach.summary())
         if ok or self.attempts_made >= self.settings.attempts:
             self.success, self.finished = ok, True
             self.policy.close()
@@ -235,6 +269,7 @@ class _EpisodeRun:
             "success": bool(self.success),
             "attempts": self.attempts_made,
             "reasons": list(self.reasons),
+            "approaches": list(self.approaches),
             "sim_time_s": round(self.sim_time, 3),
             "wall_time_s": round(self.wall_s, 3),
             **({"policy": extra} if (extra := self.policy.report()) else {}),
@@ -277,6 +312,14 @@ def _rates(rows: list[dict[str, Any]], attempts: int) -> dict[str, Any]:
                 reported.setdefault(k, []).append(float(v))
     if reported:
         out["policy_mean"] = {k: round(float(np.mean(v)), 4) for k, v in sorted(reported.items())}
+    failed = [a for r in rows for a in r.get("approaches", [])[:r["attempts"] - r["success"]]]
+    if failed:
+        out["failed_attempts"] = {
+            "count": len(failed),
+            "closest_m_p50": round(float(np.median([a["closest_m"] for a in failed])), 4),
+            "touched_target": round(float(np.mean([a["hand_parts_touching"] > 0 for a in failed])), 3),
+            "fingers_closed": round(float(np.mean([a["fingers_closed"] >= 0.5 for a in failed])), 3),
+        }
     return out
 
 

@@ -70,6 +70,10 @@ def _eval_grasp(args: argparse.Namespace) -> int:
     for cond, row in agg["per_condition"].items():
         print(f"  {cond:<28} {row['successes']}/{row['episodes']}  "
               + ", ".join(f"@{k} {v:.1%}" for k, v in row["success_at"].items()))
+    if failed := agg.get("failed_attempts"):
+        print(f"failed attempts: {failed['count']}, palm at {100 * failed['closest_m_p50']:.1f} cm from the target's "
+              f"centre at its closest (median), {failed['touched_target']:.0%} touched it, "
+              f"{failed['fingers_closed']:.0%} closed the fingers")
     print(f"wrote {out}")
     return 0
 

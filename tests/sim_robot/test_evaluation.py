@@ -39,6 +39,11 @@ def test_expert_succeeds_first_try():
     row = result["per_episode"][0]
     assert row["success"] and row["attempts"] == 1 and row["sim_time_s"] >= HOLD, row
     assert result["aggregated"]["success_at"] == {"1": 1.0, "2": 1.0, "3": 1.0}
+    # The attempt's approach: the palm's grasp site reached the object, fingers closed on it.
+    (approach,) = row["approaches"]
+    assert approach["closest_m"] < 0.06 and approach["hand_parts_touching"] >= 2, approach
+    assert approach["fingers_closed"] >= 0.5, approach
+    assert "failed_attempts" not in result["aggregated"]
 
 
 def test_doing_nothing_fails_every_attempt():
@@ -46,6 +51,10 @@ def test_doing_nothing_fails_every_attempt():
     _check_structure(result, 2, 2)
     assert all(not r["success"] and r["attempts"] == 2 and len(r["reasons"]) == 2 for r in result["per_episode"])
     assert result["aggregated"]["success_rate"] == 0.0
+    # Why they failed: the hand stayed at home, open, far from the box.
+    failed = result["aggregated"]["failed_attempts"]
+    assert failed["count"] == 4 and failed["touched_target"] == 0.0 and failed["fingers_closed"] == 0.0
+    assert failed["closest_m_p50"] > 0.15, failed
 
 
 class _Counting(Policy):
@@ -98,6 +107,20 @@ def test_cli_eval_with_scene_file(tmp_path, capsys):
     assert row["scene_id"] == "handmade-red-box" and row["condition"] == "background:black_mouse_pad"
     assert row["target"] == "red_box"
     assert "wrote" in capsys.readouterr().out
+
+
+def test_cli_eval_says_why_attempts_failed(tmp_path, capsys):
+    from services.cli.main import build_parser
+
+    scene_file = tmp_path / "scenes.json"
+    scene_file.write_text(json.dumps(HANDMADE))
+    args = build_parser().parse_args(["eval", "grasp", "--policy", "hold-still", "--scenes", str(scene_file),
+                                      "--out", str(tmp_path / "r.json"), "--attempts", "1", "--max-steps", "3",
+                                      "--hold", str(HOLD)])
+    assert args.func(args) == 0
+    printed = capsys.readouterr().out
+    assert "0/1 episodes succeeded" in printed and "failed attempts: 1," in printed
+    assert "0% touched it, 0% closed the fingers" in printed
 
 
 def test_cli_collect_parses(tmp_path):
