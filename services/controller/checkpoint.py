@@ -150,9 +150,9 @@ def load_state(module: torch.nn.Module, state: dict[str, torch.Tensor], where: s
     module.load_state_dict(state, strict=True)
 
 
-def config_differences(a: ControllerConfig, b: ControllerConfig) -> list[str]:
+def config_differences(a: ControllerConfig, b: ControllerConfig, *, ignore: tuple[str, ...] = ()) -> list[str]:
     da, db = a.to_json(), b.to_json()
-    return [f"{k}: {da[k]!r} vs {db[k]!r}" for k in da if da[k] != db[k]]
+    return [f"{k}: {da[k]!r} vs {db[k]!r}" for k in da if da[k] != db[k] and k not in ignore]
 
 
 def read_train_state(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str, Any]] | None:

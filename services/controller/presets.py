@@ -26,6 +26,11 @@ PREDICTION_TYPES = ("epsilon", "v_prediction")
 ROBOT_DOF = 13  # the paper's state/action layout: 7 arm joints then 6 hand joints (sim_robot.spec)
 
 
+# Fields that change only how a trained model is sampled and executed, not its weights or its training target:
+# a checkpoint may be fine-tuned or resumed under other values (one trained before `noise_scale` existed reads 1).
+INFERENCE_FIELDS = ("inference_steps", "noise_scale", "execute_steps")
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     preset: str

@@ -35,7 +35,7 @@ from .diffusion import immiscible_noise, make_scheduler
 from .feature_cache import FeatureCache
 from .model import ControllerModel
 from .policy import build_model
-from .presets import ControllerConfig, preset
+from .presets import INFERENCE_FIELDS, ControllerConfig, preset
 from .table_covers import TableCovers
 from services.features.encoders import Encoder, build_encoder
 
@@ -403,8 +403,7 @@ def _init_from(path: Path, model: ControllerModel, config: ControllerConfig):
     """Load a checkpoint's weights into `model`; returns its normalizer, which the weights were trained with (a
     normalizer refitted to the new data would shift every target they learnt)."""
     meta = ckpt.read_meta(path)
-    if meta.config.to_json() != config.to_json():
-        diff = ckpt.config_differences(meta.config, config)
+    if diff := ckpt.config_differences(meta.config, config, ignore=INFERENCE_FIELDS):
         raise FailedPrecondition(f"{path}: cannot start from it, the config differs: {'; '.join(diff)}")
     ckpt.load_state(model, ckpt.read_weights(path), str(path))
     return meta.normalizer
@@ -412,8 +411,7 @@ def _init_from(path: Path, model: ControllerModel, config: ControllerConfig):
 
 def _restore(path: Path, resumed, model, optimizer, lr_schedule, ema, config, meta_common, opts) -> int:
     tensors, meta = resumed
-    if meta["config"] != config.to_json():
-        diff = ckpt.config_differences(ControllerConfig.from_json(meta["config"]), config)
+    if diff := ckpt.config_differences(ControllerConfig.from_json(meta["config"]), config, ignore=INFERENCE_FIELDS):
         raise FailedPrecondition(f"{path}: cannot resume, the config differs: {'; '.join(diff)}")
     if meta["fingerprint"] != meta_common["fingerprint"]:
         raise FailedPrecondition(f"{path}: cannot resume on another dataset (fingerprint {meta['fingerprint']} vs "

@@ -144,6 +144,12 @@ def test_fine_tuning_starts_from_the_checkpoints_weights_and_normaliser(tiny_dat
     with pytest.raises(Exception, match="cannot start from it, the config differs: hidden: 32 vs 64"):
         train(options(tiny_dataset, tmp_path / "other", init_from=str(tmp_path / "base" / FINAL),
                       overrides=TINY.replace('"hidden": 32', '"hidden": 64')))
+    # How the model is sampled is not part of its weights: a fine-tune may set it anew, and the result carries it.
+    sampled = json.dumps({**json.loads(TINY), "noise_scale": 0.3, "inference_steps": 8, "execute_steps": 2})
+    train(options(tiny_dataset, tmp_path / "resampled", steps=2, init_from=str(tmp_path / "base" / FINAL),
+                  overrides=sampled))
+    config = DiffusionPolicy.from_checkpoint(tmp_path / "resampled" / FINAL).config
+    assert (config.noise_scale, config.inference_steps, config.execute_steps) == (0.3, 8, 2)
 
 
 def test_frozen_features_are_computed_once_and_match_the_encoder(tiny_dataset, tmp_path):
