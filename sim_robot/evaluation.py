@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from sim_robot.recorder import SceneSource, derive_seed
+from sim_robot.spec import ROBOT
 
 if TYPE_CHECKING:
     from sim_robot.emulator import Emulator
@@ -31,6 +32,7 @@ DEFAULT_MAX_STEPS = 200  # control steps per attempt (10 s at 20 Hz; a grasp tak
 LIFT_SETTLE_STEPS = 10  # a policy without its own `done` ends an attempt after the target is up this long
 DEFAULT_LOCKSTEP = 8  # episodes a worker advances together
 OBSERVABLE = ("head", "wrist", "mask")
+FINGERS = slice(ROBOT.joint_names.index("index"), ROBOT.dof)  # index … little: how far the hand closed
 
 
 @dataclass(frozen=True)
@@ -159,23 +161,19 @@ class _Approach:
         self.closure = 0.0
 
     def update(self, emulator: "Emulator", target: str) -> None:
-        from sim_robot.spec import ROBOT
-
         site, _ = emulator.grasp_site_pose()
         centre, _ = emulator.object_pose(target)
         distance = float(np.linalg.norm(site - centre))
         if distance < self.closest_m:
             self.closest_m, self.offset = distance, site - centre
         self.parts_touching = max(self.parts_touching, len(emulator.hand_touching(target)))
-        fingers = slice(ROBOT.joint_names.index("index"), ROBOT.dof)  # index … little
-        q = emulator.state()[fingers]
-        lo, hi = ROBOT.lower[fingers], ROBOT.upper[fingers]
+        q = emulator.state()[FINGERS]
+        lo, hi = ROBOT.lower[FINGERS], ROBOT.upper[FINGERS]
         self.closure = max(self.closure, float(np.mean((q - lo) / (hi - lo))))
 
     def summary(self) -> dict[str, Any]:
         return {"closest_m": round(self.closest_m, 4), "offset_at_closest_m": np.round(self.offset, 4).tolist(),
-                "hand_parts_touching": self.parts_touching,
-                "fingers_closed": round(self.closure, 3)}
+                "hand_parts_touching": self.parts_touching, "fingers_closed": round(self.closure, 3)}
 
 
 class _EpisodeRun:
