@@ -40,12 +40,12 @@ def _eval_grasp(args: argparse.Namespace) -> int:
         policy = ControllerPolicyFactory(controller=args.controller, checkpoint=args.checkpoint or "",
                                          token=os.environ.get("DEXGRASP_TOKEN", ""), masks=args.masks,
                                          perception=args.perception, execute_steps=args.execute_steps,
-                                         noise_scale=args.noise_scale)
+                                         noise_scale=args.noise_scale, inference_steps=args.inference_steps)
         resolution = resolution or policy.resolution()
     elif (args.controller != "local" or args.checkpoint or args.masks != "ground-truth" or args.execute_steps
-          or args.noise_scale is not None):
-        raise InvalidArgument("--controller, --checkpoint, --masks, --execute-steps and --noise-scale apply to "
-                              "--policy controller")
+          or args.noise_scale is not None or args.inference_steps is not None):
+        raise InvalidArgument("--controller, --checkpoint, --masks, --execute-steps, --noise-scale and "
+                              "--inference-steps apply to --policy controller")
     try:
         if args.scenes:
             from sim_robot.scene import load_scenes
@@ -130,6 +130,8 @@ def register_eval(ev: argparse._SubParsersAction) -> None:
     p.add_argument("--noise-scale", dest="noise_scale", type=float, default=None,
                    help="with a local controller: scale of DDIM's starting noise, 0..1 (1: the learnt "
                         "distribution; default: the checkpoint's)")
+    p.add_argument("--inference-steps", dest="inference_steps", type=int, default=None,
+                   help="with a local controller: DDIM steps per chunk (default: the checkpoint's)")
     source = p.add_mutually_exclusive_group(required=True)
     source.add_argument("--split", choices=list(SPLIT_NAMES))
     source.add_argument("--scenes", help="a scene file (.json/.yaml, one scene or a list) instead of a split")

@@ -136,6 +136,7 @@ class ControllerPolicyFactory:
     checkpoint: str = ""  # local only; empty: the service's default (the shipped checkpoint)
     execute_steps: int = 0
     noise_scale: float | None = None  # local only; None: the checkpoint's
+    inference_steps: int | None = None  # local only; None: the checkpoint's
     token: str = ""
     torch_threads: int = 0
     masks: str = "ground-truth"
@@ -147,18 +148,21 @@ class ControllerPolicyFactory:
                 raise InvalidArgument(f"{what} {target!r}: expected {LOCAL!r} or grpc://HOST:PORT")
         if self.masks not in MASK_SOURCES:
             raise InvalidArgument(f"masks {self.masks!r}: use one of {list(MASK_SOURCES)}")
-        if (self.checkpoint or self.noise_scale is not None) and self.controller != LOCAL:
-            raise InvalidArgument("checkpoint and noise_scale apply to a local controller; a served one has its own")
+        local_only = self.checkpoint or self.noise_scale is not None or self.inference_steps is not None
+        if local_only and self.controller != LOCAL:
+            raise InvalidArgument("checkpoint, noise_scale and inference_steps apply to a local controller; a "
+                                  "served one has its own")
 
     def api(self) -> ControllerAPI:
-        key = (self.controller, self.checkpoint, self.noise_scale, self.token, self.torch_threads)
+        key = (self.controller, self.checkpoint, self.noise_scale, self.inference_steps, self.token,
+               self.torch_threads)
         if key not in _CONTROLLERS:
             from . import service
 
             if self.controller == LOCAL:
                 # Lockstep episodes call one at a time: waiting for batch companions would only add latency.
                 overrides = dict(max_batch=1, max_wait_ms=0.0, torch_threads=self.torch_threads,
-                                 noise_scale=self.noise_scale)
+                                 noise_scale=self.noise_scale, inference_steps=self.inference_steps)
                 if self.checkpoint:
                     overrides["checkpoint"] = Path(self.checkpoint)
                 _CONTROLLERS[key] = service.build_core(service.Settings(**overrides))

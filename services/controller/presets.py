@@ -79,6 +79,16 @@ class ControllerConfig:
         if not 0 < self.inference_steps <= self.train_steps:
             raise InvalidArgument(f"inference_steps {self.inference_steps} must be in 1..train_steps "
                                   f"({self.train_steps})")
+        # DDIM's "leading" spacing (the paper's) steps by train_steps // inference_steps from 0, so a count that
+        # does not divide well starts sampling from far less noise than the chunk starts with: 32 of 50 starts
+        # at timestep 31 and lifted nothing (0 of 100), where 16 starts at 45.
+        stride = self.train_steps // self.inference_steps
+        first = stride * (self.inference_steps - 1)
+        if self.train_steps - 1 - first > 2 * stride:
+            fits = [n for n in range(1, self.train_steps + 1)
+                    if self.train_steps - 1 - (self.train_steps // n) * (n - 1) <= 2 * (self.train_steps // n)]
+            raise InvalidArgument(f"inference_steps {self.inference_steps}: DDIM would start at timestep {first} of "
+                                  f"{self.train_steps - 1}, from too little noise; use one of {fits}")
         if not 0.0 <= self.noise_scale <= 1.0:
             raise InvalidArgument(f"noise_scale {self.noise_scale} must be in 0..1 (1: the learnt distribution)")
         check_action_frame(self.action_frame)

@@ -36,8 +36,10 @@ def load_policy(settings: Settings):
         token = settings.features_token.get_secret_value() if settings.features_token else None
         features = FeaturesClient(settings.features, token=token)
     policy = DiffusionPolicy.from_checkpoint(path, device=settings.device, features=features)
-    if settings.noise_scale is not None:
-        policy.config = policy.config.replace(noise_scale=settings.noise_scale)  # checked like a preset's
+    sampling = {k: v for k, v in (("noise_scale", settings.noise_scale),
+                                  ("inference_steps", settings.inference_steps)) if v is not None}
+    if sampling:
+        policy.config = policy.config.replace(**sampling)  # checked like a preset's
     return policy
 
 

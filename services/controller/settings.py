@@ -26,6 +26,7 @@ class ControllerSettings(ServiceSettings):
     queue_size: int = 64  # requests waiting beyond this are refused with RESOURCE_EXHAUSTED
     execute_steps: int = 0  # receding horizon advertised to clients; 0: the checkpoint's
     noise_scale: float | None = None  # DDIM's starting-noise scale (ControllerConfig.noise_scale); None: the checkpoint's
+    inference_steps: int | None = None  # DDIM steps per chunk; None: the checkpoint's
     features: str = FEATURES_LOCAL  # image encoder in-process ("local") or a features service (grpc://HOST:PORT)
     features_token: SecretStr | None = None  # bearer token for that features service
     # Intra-op threads of the inference worker; 0: torch's default (one per core). On a CPU shared with other

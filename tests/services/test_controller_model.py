@@ -78,6 +78,15 @@ def test_summary_token_sees_every_patch_where_it_is():
         build_model(PRESETS["paper"].replace(summary_token=True))  # DINOv2's 1369 × 768 tokens: refused
 
 
+def test_denoising_step_counts_that_would_start_from_too_little_noise_are_refused():
+    for steps in (16, 25, 50):
+        first = make_scheduler(PRESETS["cpu"].replace(inference_steps=steps))
+        first.set_timesteps(steps)
+        assert int(first.timesteps[0]) >= 45, "the accepted counts start sampling near the noisy end"
+    with pytest.raises(InvalidArgument, match=r"inference_steps 32: DDIM would start at timestep 31 of 49.*16, 24, 25"):
+        PRESETS["cpu"].replace(inference_steps=32)
+
+
 def test_unknown_preset_suggests_the_nearest():
     with pytest.raises(InvalidArgument, match="did you mean 'paper'"):
         preset("papr")

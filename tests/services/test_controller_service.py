@@ -285,6 +285,20 @@ def test_the_noise_scale_of_a_checkpoint_can_be_overridden_when_served(checkpoin
         controller_service.build_core(_settings(checkpoint, noise_scale=2.0))
 
 
+def test_the_denoising_steps_of_a_checkpoint_can_be_overridden_when_served(checkpoint):
+    default = controller_service.build_core(_settings(checkpoint))
+    fewer = controller_service.build_core(_settings(checkpoint, inference_steps=2))
+    try:
+        assert fewer.describe().inference_steps == 2 != default.describe().inference_steps
+        a, b = (core.predict(_observation(), _mask(), seed=1).actions for core in (default, fewer))
+        assert a.shape == b.shape and not np.allclose(a, b), "another DDIM schedule samples another chunk"
+    finally:
+        default.close()
+        fewer.close()
+    with pytest.raises(InvalidArgument, match="inference_steps 500 must be in 1..train_steps"):
+        controller_service.build_core(_settings(checkpoint, inference_steps=500))
+
+
 def test_settings_are_validated(checkpoint):
     with pytest.raises(ValidationError, match="features"):
         _settings(checkpoint, features="http://features:8054")
