@@ -33,6 +33,7 @@ LIFT_SETTLE_STEPS = 10  # a policy without its own `done` ends an attempt after 
 DEFAULT_LOCKSTEP = 8  # episodes a worker advances together
 OBSERVABLE = ("head", "wrist", "mask")
 FINGERS = slice(ROBOT.joint_names.index("index"), ROBOT.dof)  # index … little: how far the hand closed
+FINGERS_LOWER, FINGERS_RANGE = ROBOT.lower[FINGERS], ROBOT.upper[FINGERS] - ROBOT.lower[FINGERS]
 
 
 @dataclass(frozen=True)
@@ -167,9 +168,8 @@ class _Approach:
         if distance < self.closest_m:
             self.closest_m, self.offset = distance, site - centre
         self.parts_touching = max(self.parts_touching, len(emulator.hand_touching(target)))
-        q = emulator.state()[FINGERS]
-        lo, hi = ROBOT.lower[FINGERS], ROBOT.upper[FINGERS]
-        self.closure = max(self.closure, float(np.mean((q - lo) / (hi - lo))))
+        closed = (emulator.state()[FINGERS] - FINGERS_LOWER) / FINGERS_RANGE
+        self.closure = max(self.closure, float(np.mean(closed)))
 
     def summary(self) -> dict[str, Any]:
         return {"closest_m": round(self.closest_m, 4), "offset_at_closest_m": np.round(self.offset, 4).tolist(),

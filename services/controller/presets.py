@@ -26,6 +26,12 @@ PREDICTION_TYPES = ("epsilon", "v_prediction")
 ROBOT_DOF = 13  # the paper's state/action layout: 7 arm joints then 6 hand joints (sim_robot.spec)
 
 
+def _starts_noisy(train_steps: int, steps: int) -> bool:
+    """Whether DDIM's leading spacing leaves at most two strides of the noise schedule above its first step."""
+    stride = train_steps // steps
+    return train_steps - 1 - stride * (steps - 1) <= 2 * stride
+
+
 # Fields that change only how a trained model is sampled and executed, not its weights or its training target:
 # a checkpoint may be fine-tuned or resumed under other values (one trained before `noise_scale` existed reads 1).
 INFERENCE_FIELDS = ("inference_steps", "noise_scale", "execute_steps")
@@ -82,11 +88,9 @@ class ControllerConfig:
         # DDIM's "leading" spacing (the paper's) steps by train_steps // inference_steps from 0, so a count that
         # does not divide well starts sampling from far less noise than the chunk starts with: 32 of 50 starts
         # at timestep 31 and lifted nothing (0 of 100), where 16 starts at 45.
-        stride = self.train_steps // self.inference_steps
-        first = stride * (self.inference_steps - 1)
-        if self.train_steps - 1 - first > 2 * stride:
-            fits = [n for n in range(1, self.train_steps + 1)
-                    if self.train_steps - 1 - (self.train_steps // n) * (n - 1) <= 2 * (self.train_steps // n)]
+        if not _starts_noisy(self.train_steps, self.inference_steps):
+            first = (self.train_steps // self.inference_steps) * (self.inference_steps - 1)
+            fits = [n for n in range(1, self.train_steps + 1) if _starts_noisy(self.train_steps, n)]
             raise InvalidArgument(f"inference_steps {self.inference_steps}: DDIM would start at timestep {first} of "
                                   f"{self.train_steps - 1}, from too little noise; use one of {fits}")
         if not 0.0 <= self.noise_scale <= 1.0:
