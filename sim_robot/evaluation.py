@@ -16,13 +16,14 @@ import multiprocessing as mp
 import os
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from sim_robot.recorder import SceneSource, derive_seed
-from sim_robot.spec import ROBOT
 
 if TYPE_CHECKING:
     from sim_robot.emulator import Emulator
@@ -32,8 +33,6 @@ DEFAULT_MAX_STEPS = 200  # control steps per attempt (10 s at 20 Hz; a grasp tak
 LIFT_SETTLE_STEPS = 10  # a policy without its own `done` ends an attempt after the target is up this long
 DEFAULT_LOCKSTEP = 8  # episodes a worker advances together
 OBSERVABLE = ("head", "wrist", "mask")
-FINGERS = slice(ROBOT.joint_names.index("index"), ROBOT.dof)  # index … little: how far the hand closed
-FINGERS_LOWER, FINGERS_RANGE = ROBOT.lower[FINGERS], ROBOT.upper[FINGERS] - ROBOT.lower[FINGERS]
 
 
 @dataclass(frozen=True)
@@ -168,8 +167,7 @@ class _Approach:
         if distance < self.closest_m:
             self.closest_m, self.offset = distance, site - centre
         self.parts_touching = max(self.parts_touching, len(emulator.hand_touching(target)))
-        closed = (emulator.state()[FINGERS] - FINGERS_LOWER) / FINGERS_RANGE
-        self.closure = max(self.closure, float(np.mean(closed)))
+        self.closure = max(self.closure, emulator.finger_closure())
 
     def summary(self) -> dict[str, Any]:
         return {"closest_m": round(self.closest_m, 4), "offset_at_closest_m": np.round(self.offset, 4).tolist(),
@@ -369,8 +367,12 @@ def evaluate_grasp(
         # Interleaved shares balance the conditions (splits cycle through them scene by scene).
         shares = [list(range(w, episodes, workers)) for w in range(workers)]
         jobs = [(idx, [specs[i] for i in idx], policy, settings, lockstep) for idx in shares if idx]
-        with mp.get_context("spawn").Pool(len(jobs)) as pool:
-            rows = [row for part in pool.map(_run_group_job, jobs) for row in part]
+        try:
+            with ProcessPoolExecutor(len(jobs), mp_context=mp.get_context("spawn")) as pool:
+                rows = [row for part in pool.map(_run_group_job, jobs) for row in part]
+        except BrokenProcessPool as exc:  # a worker killed by a signal: say so rather than wait for it forever
+            raise RuntimeError(f"an evaluation worker died ({exc}); its episodes have no result: run the "
+                               "evaluation again (it is deterministic)") from exc
     rows.sort(key=lambda r: r["index"])
     policy_name = policy if isinstance(policy, str) else getattr(policy, "__name__", type(policy).__name__)
     return {

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim_robot.emulator import Emulator
+from sim_robot.emulator import CLOSED_ON_NOTHING, Emulator
 from sim_robot.ik import ArmIK
 from sim_robot.spec import ROBOT
 
@@ -42,6 +42,10 @@ OPEN = np.array([0.8, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 # Phase lengths in control steps (20 Hz); about 75 in all, like the paper's demonstrations.
 PHASES = (("transfer", 20), ("approach", 10), ("descend", 14), ("close", 12), ("lift", 19))
+# After closing on nothing (with `retries`): open a little above where it missed, back to the re-planned
+# standoff, and grasp again: what a demonstration has to show for a policy to try again within an attempt.
+RETRY_PHASES = (("reopen", 8), ("approach", 12), ("descend", 14), ("close", 12))
+REOPEN_RISE = 0.03  # [m] the hand rises while it opens, so the opening fingers do not sweep the object
 TOP_PALM_MIN_HEIGHT = 0.075  # [m] palm never lower: the thumb pre-flexed to 0.35 reaches ~7.4 cm below it
 # The lowest palm height with the thumb not pre-flexed (~9.5 cm below it); linear in between (0.2: 8.5 cm).
 # Objects wider than ~6.5 cm need less than 0.2 for the thumb tip to land behind them (a 7.9-cm tissue box
@@ -359,10 +363,13 @@ class Expert:
     With `lookahead` (the default) the expert, which is privileged, first tries its grasp in a private copy of
     the world (`Emulator.fork`) and, when that trial does not lift the target, tries its alternative grasps
     there until one does; it then executes the first that worked (its planned grasp when none did). Nothing
-    is undone in the real world: it plans once, by simulation, and acts once."""
+    is undone in the real world: it plans once, by simulation, and acts once.
+
+    With `retries` the expert, when its hand closes on nothing (`Emulator.finger_closure`), opens it, goes
+    back to the re-planned standoff and grasps again, at most that many times (`retried` counts them)."""
 
     def __init__(self, emulator: Emulator, target_name: str, seed: int = 0, noise: NoiseConfig | None = None,
-                 *, strategy: GraspStrategy | None = None, lookahead: bool = True) -> None:
+                 *, strategy: GraspStrategy | None = None, lookahead: bool = True, retries: int = 0) -> None:
         emulator._check_object(target_name)
         self.em = emulator
         self.target = target_name
@@ -378,6 +385,7 @@ class Expert:
         self.t = 0
         self.phase_index = 0
         self.phase_t = 0
+        self.retries_left, self.retried = int(retries), 0
         self.q_cmd = emulator.state()
         self._arm = ROBOT.arm_slice
         self._hand = ROBOT.hand_slice
@@ -406,7 +414,7 @@ class Expert:
         name, length = self.phases[self.phase_index]
         s = _smooth((self.phase_t + 1) / length)
         hand_target = self.q_cmd[self._hand]
-        if name in ("transfer", "approach", "descend"):
+        if name in ("transfer", "approach", "descend", "reopen"):
             self.plan = plan_grasp(self.em, self.target, self.offset, self.yaw_noise, previous=self.plan,
                                    strategy=self.strategy)
         p0, r0 = self._phase_start_pose
@@ -423,6 +431,9 @@ class Expert:
         elif name == "close":
             pos, rot = self.plan.position, self.plan.rotation
             hand_target = self.plan.preshape + s * (CLOSED - self.plan.preshape)
+        elif name == "reopen":
+            pos, rot = p0 + np.array([0.0, 0.0, REOPEN_RISE * s]), r0
+            hand_target = CLOSED + s * (self.plan.approach_shape - CLOSED)
         else:  # lift straight up
             pos, rot = p0 + np.array([0.0, 0.0, LIFT * s]), r0
             hand_target = CLOSED
@@ -441,6 +452,11 @@ class Expert:
         self.t += 1
         self.phase_t += 1
         if self.phase_t >= self.phases[self.phase_index][1]:
+            if (self.phases[self.phase_index][0] == "close" and self.retries_left > 0
+                    and self.em.finger_closure() >= CLOSED_ON_NOTHING):
+                self.phases[self.phase_index + 1:self.phase_index + 1] = list(RETRY_PHASES)
+                self.retries_left -= 1
+                self.retried += 1
             self.phase_index += 1
             self.phase_t = 0
             # The next phase starts from the pose the current one commanded, so motion stays continuous.

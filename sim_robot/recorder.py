@@ -14,9 +14,12 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import sys
 import time
 from collections import deque
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -29,6 +32,7 @@ SCENE_BLOCK = 64  # scenes of a split generated at least at a time
 EXPERT_NAME = "scripted-expert-v3"  # recorded in the manifest: a changed expert (or physics) must not extend old data
 # Without its look-ahead the expert plans every grasp as scripted-expert-v2 did (its first choice, untried).
 EXPERT_NAME_NO_LOOKAHEAD = f"{EXPERT_NAME}-no-lookahead"
+MAX_WORKER_CRASHES = 3  # recording workers that may die (and be replaced) in one collection
 MAX_FAILURE_RATIO = 1.0  # give up once failures exceed this times the episodes asked for (plus a margin)
 _FAILURE_MARGIN = 20
 
@@ -159,6 +163,58 @@ class ExecutionNoise:
         return np.clip(action + self.offset, ROBOT.lower, ROBOT.upper)
 
 
+# Where the shipped checkpoint's failed grasps close: 3-4 cm beside the object (docs/controller.md).
+GRASP_OFFSET_RANGE = (0.025, 0.05)  # [m] horizontal offset of the executed grasp site
+_OFFSET_RAMP = 1 / 6  # share of the offset put on or taken off per control step
+
+
+class GraspOffset:
+    """The executed grasp site pushed a few centimetres beside the expert's, from the approach on.
+
+    Either `carried` into the grasp, so that the hand closes beside the object and the expert's retry
+    (`Expert(retries=...)`) is recorded — how to try again after closing on nothing — or taken off during the
+    descent, which records the expert's correction of a hand that comes down beside the object. As with
+    `ExecutionNoise`, the recorded actions stay the expert's: only what the arm executes is moved.
+    """
+
+    def __init__(self, emulator: Any, offset: np.ndarray, carried: bool) -> None:
+        from sim_robot.ik import ArmIK
+        from sim_robot.spec import ROBOT
+
+        self.em, self.offset, self.carried = emulator, np.asarray(offset, dtype=np.float64), bool(carried)
+        self.arm, self.lower, self.upper = ROBOT.arm_slice, ROBOT.lower, ROBOT.upper
+        self.ik = ArmIK(emulator.model, "grasp_site", [j.name for j in ROBOT.joints if j.group == "arm"])
+        self.scale = 0.0
+        self.spent = False  # the carried offset comes off for good once the first grasp is over
+
+    @classmethod
+    def draw(cls, emulator: Any, seed: int, share: float) -> "GraspOffset | None":
+        """With probability `share`, an offset of random direction and size in GRASP_OFFSET_RANGE, carried into
+        the grasp or corrected with equal odds; else None."""
+        rng = np.random.default_rng(seed)
+        if share <= 0 or rng.random() >= share:
+            return None
+        angle, distance = rng.uniform(0, 2 * np.pi), rng.uniform(*GRASP_OFFSET_RANGE)
+        return cls(emulator, distance * np.array([np.cos(angle), np.sin(angle), 0.0]), carried=bool(rng.random() < 0.5))
+
+    def describe(self) -> dict[str, Any]:
+        return {"offset_m": np.round(self.offset, 4).tolist(), "carried": self.carried}
+
+    def executed(self, action: np.ndarray, phase: str) -> np.ndarray:
+        self.spent |= phase in ("reopen", "lift")
+        on = phase == "approach" or (self.carried and phase in ("descend", "close"))
+        goal = 1.0 if on and not self.spent else 0.0
+        self.scale += float(np.clip(goal - self.scale, -_OFFSET_RAMP, _OFFSET_RAMP))
+        if self.scale == 0.0:
+            return action
+        q = action[self.arm]
+        pos, rot = self.ik.site_pose(q, self.em.data.qpos)
+        moved = self.ik.solve(pos + self.scale * self.offset, rot, q, qpos=self.em.data.qpos, iterations=15).q
+        out = action.copy()
+        out[self.arm] = moved
+        return np.clip(out, self.lower, self.upper)
+
+
 def record_attempt(
     attempt: Attempt,
     resolution: tuple[int, int],
@@ -168,12 +224,15 @@ def record_attempt(
     execution_noise: float = 0.0,
     table_masks: bool = False,
     lookahead: bool = True,
+    grasp_offsets: float = 0.0,
 ) -> dict[str, Any]:
     """Run the expert once with recording; on success write the episode to `staged`. Returns a summary.
 
     With `execution_noise` [rad, std] the arm executes perturbed targets during transfer and approach while the
     recorded actions stay the expert's (`ExecutionNoise`); with `table_masks` where each camera sees the table
-    top is recorded too; `lookahead=False` records the expert's first-choice grasp without trying it first."""
+    top is recorded too; `lookahead=False` records the expert's first-choice grasp without trying it first;
+    with `grasp_offsets` that share of the attempts executes its grasp beside the object (`GraspOffset`) and
+    the expert retries once after closing on nothing."""
     _init_worker()
     from sim_robot.emulator import Emulator
     from sim_robot.expert import Expert
@@ -188,18 +247,21 @@ def record_attempt(
     with Emulator(attempt.scene, camera_sizes=sizes, seed=attempt.seed) as em:
         # Pass 1, physics only: the expert and the paper's hold test decide whether the attempt is kept.
         # Rendering is most of an attempt's cost, so failures (often a third or more) never pay for it.
-        expert = Expert(em, attempt.target, seed=attempt.seed, lookahead=lookahead)
+        expert = Expert(em, attempt.target, seed=attempt.seed, lookahead=lookahead,
+                        retries=1 if grasp_offsets > 0 else 0)
         noise = ExecutionNoise(execution_noise, derive_seed(attempt.seed, 2))
+        offset = GraspOffset.draw(em, derive_seed(attempt.seed, 3), grasp_offsets)
         states, actions, executed = [], [], []
         while not expert.done:
             states.append(em.state())
             phase = expert.phase
             a = expert.act()
             actions.append(a)
-            executed.append(noise.executed(a, phase))
+            executed.append(noise.executed(a if offset is None else offset.executed(a, phase), phase))
             em.step(executed[-1])
         ok, reason = hold_test(em, attempt.target, actions[-1], seconds=hold_seconds)
-        summary.update(success=ok, reason=reason, steps=len(actions), grasp=expert.plan.kind)
+        summary.update(success=ok, reason=reason, steps=len(actions), grasp=expert.plan.kind,
+                       retried=expert.retried, **({"grasp_offset": offset.describe()} if offset else {}))
         if ok and staged is not None:
             # Pass 2: replay the same actions from the same reset with rendering. MuJoCo is deterministic,
             # so this is the kept rollout; the state check proves it.
@@ -222,7 +284,9 @@ def record_attempt(
                 mask=np.stack(masks), scene=attempt.scene.model_dump(mode="json"), scene_id=scene_id, split=split,
                 target=attempt.target, success=True,
                 extra={"attempt": attempt.index, "seed": attempt.seed, "grasp": expert.plan.kind,
-                       "strategy": asdict(expert.strategy)},  # which of the expert's grasps its look-ahead took
+                       "strategy": asdict(expert.strategy),  # which of the expert's grasps its look-ahead took
+                       **({"retried": expert.retried} if grasp_offsets > 0 else {}),
+                       **({"grasp_offset": offset.describe()} if offset else {})},
                 **({f"{c}_table": np.stack(m) for c, m in tables.items()} if table_masks else {}),
             )
             if data.camera_sizes != sizes:
@@ -254,6 +318,7 @@ def collect(
     execution_noise: float = 0.0,
     table_masks: bool = False,
     lookahead: bool = True,
+    grasp_offsets: float = 0.0,
 ) -> CollectReport:
     """Record until the dataset at `out_dir` holds `episodes` successful demonstrations.
 
@@ -261,6 +326,8 @@ def collect(
     same arguments resumes; a larger `episodes` extends the dataset with the same sequence. `table_masks` also
     records where each camera sees the table top (`head_table`, `wrist_table`). `lookahead=False` records the
     expert without its look-ahead (`EXPERT_NAME_NO_LOOKAHEAD`: the grasps scripted-expert-v2 planned).
+    `grasp_offsets` records that share of the demonstrations with the grasp executed beside the object, carried
+    into a retry or corrected on the way down (`GraspOffset`).
     """
     from sim_robot.success import HOLD_SECONDS
 
@@ -279,6 +346,10 @@ def collect(
         collection["execution_noise"] = float(execution_noise)
     if table_masks:
         collection["table_masks"] = True
+    if not 0 <= grasp_offsets <= 1:
+        raise ValueError(f"grasp_offsets is a share of the attempts, 0..1, got {grasp_offsets}")
+    if grasp_offsets:
+        collection["grasp_offsets"] = float(grasp_offsets)
     t0 = time.perf_counter()
     writer = DatasetWriter(out_dir, camera_sizes={"head": resolution, "wrist": resolution}, collection=collection)
     try:
@@ -309,23 +380,41 @@ def collect(
         def job(k: int) -> tuple:
             return (source.attempt(k), resolution, str(writer.staging_dir()),
                     {"hold_seconds": hold, "execution_noise": execution_noise, "table_masks": table_masks,
-                     "lookahead": lookahead})
+                     "lookahead": lookahead, "grasp_offsets": grasp_offsets})
 
         if workers == 1:
             while len(writer.episodes) < episodes:
                 handle(_record_job(job(next_k)))
                 next_k += 1
         else:
-            ctx = mp.get_context("spawn")
             render_threads = max(1, (os.cpu_count() or 1) // workers)
-            with ctx.Pool(workers, initializer=_init_worker, initargs=(render_threads,)) as pool:
-                inflight: deque = deque()
-                while len(writer.episodes) < episodes:
-                    # Never more in flight than could still be needed, so nothing past the target is recorded.
-                    while len(inflight) < 2 * workers and len(writer.episodes) + len(inflight) < episodes:
-                        inflight.append(pool.apply_async(_record_job, (job(next_k),)))
-                        next_k += 1
-                    handle(inflight.popleft().get())
+            inflight: deque[int] = deque()  # attempt indices in flight, in commit order
+            crashes = 0
+            while len(writer.episodes) < episodes:
+                with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_init_worker,
+                                         initargs=(render_threads,)) as pool:
+                    # After a worker died, the attempts it took down are run again: each is deterministic.
+                    futures = {k: pool.submit(_record_job, job(k)) for k in inflight}
+                    try:
+                        while len(writer.episodes) < episodes:
+                            # Never more in flight than could still be needed: nothing past the target is recorded.
+                            while len(inflight) < 2 * workers and len(writer.episodes) + len(inflight) < episodes:
+                                futures[next_k] = pool.submit(_record_job, job(next_k))
+                                inflight.append(next_k)
+                                next_k += 1
+                            result = futures.pop(inflight[0]).result()
+                            inflight.popleft()
+                            handle(result)
+                    except BrokenProcessPool as exc:
+                        # A worker killed by a signal (a segfault in rendering once in ~600 attempts, the OOM
+                        # killer) would otherwise leave its attempt unanswered and the collection hanging.
+                        crashes += 1
+                        if crashes > MAX_WORKER_CRASHES:
+                            raise RuntimeError(f"{out_dir}: recording workers died {crashes} times (last with "
+                                               f"attempts {list(inflight)} in flight); the episodes kept so far "
+                                               "are listed: rerun the same command to resume") from exc
+                        bar.write(f"a recording worker died ({exc}); attempts {list(inflight)} start again",
+                                  file=sys.stderr)
         bar.close()
         return CollectReport(path=str(out_dir), episodes=len(writer.episodes),
                              new_episodes=len(writer.episodes) - start_eps, failures=len(writer.failures),

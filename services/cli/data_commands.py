@@ -18,7 +18,7 @@ def _collect(args: argparse.Namespace) -> int:
         report = collect(args.out, args.episodes, split=args.split, seed=args.seed, workers=args.workers,
                          resolution=parse_resolution(args.resolution), progress=not args.quiet,
                          execution_noise=args.execution_noise, table_masks=args.table_masks,
-                         lookahead=not args.no_lookahead)
+                         lookahead=not args.no_lookahead, grasp_offsets=args.grasp_offsets)
     except (DatasetError, ValueError) as exc:
         # e.g. resuming a dataset recorded with other arguments: a usage error, not a crash.
         raise InvalidArgument(str(exc)) from exc
@@ -101,6 +101,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-lookahead", dest="no_lookahead", action="store_true",
                    help="record the expert's first-choice grasps without trying them in a copy of the world "
                         "first (the grasps of scripted-expert-v2, which recorded the shipped checkpoint's stage 1)")
+    p.add_argument("--grasp-offsets", dest="grasp_offsets", type=float, default=0.0,
+                   help="share 0..1 of the demonstrations whose grasp is executed 2.5-5 cm beside the object, "
+                        "half of them carried into the grasp (the expert, closing on nothing, opens and grasps "
+                        "again) and half corrected on the way down (sim_robot.recorder.GraspOffset; 0: off)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_collect)
 

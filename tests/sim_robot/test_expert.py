@@ -139,3 +139,31 @@ def test_lookahead_finds_a_grasp_where_the_planners_own_fails():
     res = run_episode(em, scene.target, 197, hold_seconds=2.0)
     assert res.success, res.reason
     assert res.extra["strategy"] != GraspStrategy()
+
+
+@pytest.mark.parametrize("carried", [True, False])
+def test_after_closing_on_nothing_the_expert_opens_and_grasps_again(carried):
+    from sim_robot.emulator import CLOSED_ON_NOTHING
+    from sim_robot.recorder import GraspOffset
+    from sim_robot.success import hold_test
+
+    outcomes = {}
+    for retries in (0, 1):
+        em = _one(BOX)
+        assert em.finger_closure() < 0.1, "the hand starts open"
+        expert = Expert(em, BOX.name, seed=1, retries=retries)
+        # The executed grasp site 3.5 cm beside the expert's: carried into the grasp, the hand closes beside the box.
+        offset = GraspOffset(em, np.array([0.0, 0.035, 0.0]), carried=carried)
+        closure = []
+        while not expert.done:
+            phase = expert.phase
+            a = expert.act()
+            em.step(offset.executed(a, phase))
+            closure.append(em.finger_closure())
+        outcomes[retries] = (hold_test(em, BOX.name, a, seconds=1.0)[0], expert.retried, len(closure), max(closure))
+    if carried:
+        assert outcomes[0][0] is False and outcomes[0][3] >= CLOSED_ON_NOTHING, "closed on nothing"
+        ok, retried, steps, _ = outcomes[1]
+        assert ok and retried == 1 and steps < 200, "one retry lifts it, inside an evaluation attempt's 200 steps"
+    else:  # corrected on the way down: no miss, so nothing to retry
+        assert outcomes[0][:3] == outcomes[1][:3] and outcomes[1][0] and outcomes[1][1] == 0

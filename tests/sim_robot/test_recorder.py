@@ -96,6 +96,28 @@ def test_parallel_workers_match_serial(tmp_path, two):
 
 
 @pytest.mark.slow
+def test_a_worker_that_dies_costs_its_attempts_not_the_collection(tmp_path, two, capsys):
+    import multiprocessing
+    import os
+    import signal
+    import threading
+    import time
+
+    done: dict = {}
+    thread = threading.Thread(target=lambda: done.update(report=_collect(tmp_path / "crash", 2, workers=2)))
+    thread.start()
+    deadline = time.monotonic() + 60
+    while not multiprocessing.active_children() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.kill(multiprocessing.active_children()[0].pid, signal.SIGKILL)  # as a segfault or the OOM killer would
+    thread.join(timeout=300)
+    assert not thread.is_alive(), "the collection hung on the dead worker's attempt"
+    assert "start again" in capsys.readouterr().err
+    a, b = Dataset(two[0]), Dataset(tmp_path / "crash")
+    assert done["report"].episodes == 2 and [e.to_json() for e in a.episodes] == [e.to_json() for e in b.episodes]
+
+
+@pytest.mark.slow
 def test_split_scenes(tmp_path):
     report = collect(tmp_path / "ds", 1, split="single-seen", seed=0, resolution=RES, progress=False,
                      hold_seconds=HOLD)
@@ -157,3 +179,29 @@ def test_without_lookahead_the_expert_is_named_apart_and_takes_its_first_choice(
     # A recording of one expert is never extended by the other.
     with pytest.raises(DatasetError, match="expert"):
         _collect(tmp_path / "first", 2)
+
+
+def test_grasp_offsets_are_executed_not_recorded_and_noted_per_episode(tmp_path, two):
+    _collect(tmp_path / "offsets", 2, grasp_offsets=1.0)
+    ds, clean = Dataset(tmp_path / "offsets"), Dataset(two[0])
+    assert ds.collection["grasp_offsets"] == 1.0 and "grasp_offsets" not in clean.collection
+    for info in ds.episodes:
+        offset = info.extra["grasp_offset"]
+        assert recorder.GRASP_OFFSET_RANGE[0] <= np.hypot(*offset["offset_m"][:2]) <= recorder.GRASP_OFFSET_RANGE[1]
+        # Only a carried offset can make the hand close beside the object (and then the expert retries); one
+        # along the squeeze direction may still grasp it.
+        assert info.extra["retried"] <= int(offset["carried"])
+    with pytest.raises(ValueError, match="share"):
+        _collect(tmp_path / "bad", 1, grasp_offsets=1.5)
+
+
+def test_grasp_offset_draw_is_seeded_and_shared():
+    from sim_robot.emulator import Emulator
+
+    with Emulator(SCENES[0]) as em:
+        draws = [recorder.GraspOffset.draw(em, seed, 0.5) for seed in range(200)]
+        assert recorder.GraspOffset.draw(em, 3, 0.0) is None
+        again = recorder.GraspOffset.draw(em, 7, 0.5)
+    kept = [d for d in draws if d is not None]
+    assert 0.4 < len(kept) / len(draws) < 0.6 and 0.35 < np.mean([d.carried for d in kept]) < 0.65
+    assert (again is None) == (draws[7] is None) and (again is None or again.describe() == draws[7].describe())
