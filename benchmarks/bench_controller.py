@@ -1,8 +1,8 @@
 """Controller serving: per-chunk latency for one robot, and throughput of 8 robots batched vs unbatched.
 
 Everything goes through the served path a robot uses — `ControllerClient` → gRPC on loopback → `ControllerCore`
-(dynamic batching) → `DiffusionPolicy` (features + 16 DDIM steps) — with random weights of the real presets
-(timing does not depend on what the weights are) and 640×480 camera frames.
+(dynamic batching) → `DiffusionPolicy` (features + the preset's DDIM steps: 25 for `cpu`) — with random weights
+of the real presets (timing does not depend on what the weights are) and 640×480 camera frames.
 
     python benchmarks/bench_controller.py                 # CPU preset: latency, then throughput side by side
     python benchmarks/bench_controller.py --paper-chunks 2 # also the paper preset (random DINOv2 B/14 + L/14)
@@ -190,7 +190,7 @@ def cpu_preset(args: argparse.Namespace) -> None:
     lat = latency(policy, args.chunks, args.torch_threads)
     print(f"latency, one robot over gRPC ({args.chunks} chunks): p50 {lat['p50_ms']:.1f} ms, p99 {lat['p99_ms']:.1f} ms"
           f"  (server: total {lat['server_total_p50_ms']:.1f}, preprocess {lat['preprocess_p50_ms']:.1f}, "
-          f"features {lat['features_p50_ms']:.1f}, 16-step denoising {lat['denoise_p50_ms']:.1f} ms, medians)")
+          f"features {lat['features_p50_ms']:.1f}, denoising {lat['denoise_p50_ms']:.1f} ms, medians)")
 
     unbatched = throughput(policy, args.clients, args.seconds, args.torch_threads, max_batch=1, max_wait_ms=0.0)
     batched = throughput(policy, args.clients, args.seconds, args.torch_threads, max_batch=args.clients,

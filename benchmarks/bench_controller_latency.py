@@ -1,7 +1,9 @@
-"""Per-chunk latency of the diffusion policy on this machine: features + 16 DDIM steps, one robot, batch 1.
+"""Per-chunk latency of the diffusion policy on this machine: features + the preset's DDIM steps (`cpu` 25,
+`paper` 16), one robot, batch 1.
 
     python benchmarks/bench_controller_latency.py [--presets cpu cpu-trainable] [--chunks 30] [--threads 2]
     python benchmarks/bench_controller_latency.py --presets cpu --threads 1 --batch-sizes 1 8   # batching's ceiling
+    python benchmarks/bench_controller_latency.py --presets cpu --threads 1 --inference-steps 16 25  # side by side
     python benchmarks/bench_controller_latency.py --presets paper --chunks 3 --device cuda --bf16   # a GPU
 
 The paper preset needs DINOv2 B/14 and L/14; without the weights on disk, `--random-dinov2` builds randomly
@@ -62,14 +64,16 @@ def main() -> None:
     parser.add_argument("--batch-sizes", nargs="+", type=int, default=[1],
                         help="chunks per policy call: the per-chunk time at B > 1 over B = 1 is the most that "
                              "dynamic batching can gain on this device")
+    parser.add_argument("--inference-steps", nargs="+", type=int, default=[0],
+                        help="DDIM steps per chunk, each timed in turn (0: the preset's)")
     args = parser.parse_args()
     if args.threads:
         torch.set_num_threads(args.threads)
     rng = np.random.default_rng(0)
     print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, device {args.device}")
     tmp = tempfile.mkdtemp(prefix="bench_dinov2_")
-    for name in args.presets:
-        config = preset(name)
+    for name, steps in ((n, k) for n in args.presets for k in args.inference_steps):
+        config = preset(name, **({"inference_steps": steps} if steps else {}))
         if args.random_dinov2:
             config = config.replace(**random_dinov2_overrides(config, tmp))
         policy = DiffusionPolicy.from_config(config, device=args.device)
@@ -100,7 +104,7 @@ def main() -> None:
             breakdown = ", ".join(f"{k} {statistics.median(v):.1f}" for k, v in parts.items())
             gain = f"; {per_chunk[size]:.1f} ms per chunk, {per_chunk[args.batch_sizes[0]] / per_chunk[size]:.2f}× " \
                    f"batch {args.batch_sizes[0]}'s throughput" if len(args.batch_sizes) > 1 else ""
-            print(f"{name:14s} {params:6.1f}M trainable  batch {size}: p50 {percentile(totals, 50):7.1f} ms  "
+            print(f"{name:14s} {params:6.1f}M trainable  {config.inference_steps:2d} steps  batch {size}: p50 {percentile(totals, 50):7.1f} ms  "
                   f"p99 {percentile(totals, 99):7.1f} ms  (median ms: {breakdown}; {args.chunks} calls){gain}")
     shutil.rmtree(tmp, ignore_errors=True)
 

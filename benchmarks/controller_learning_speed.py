@@ -5,8 +5,8 @@
 
 Each variant trains the `cpu` preset from scratch (cached frozen features, the training loop's own loss,
 batches and EMA) for `--seconds`, and every `--report-every` seconds prints the mean error in rad of the first
-`execute_steps` actions of chunks sampled with 16 DDIM steps, on 192 steps of held-out episodes (and of training
-episodes), next to holding the current state. Variants run one after another; to compare two on equal terms,
+`execute_steps` actions of chunks sampled with the preset's DDIM steps, on 192 steps of held-out episodes (and of
+training episodes), next to holding the current state. Variants run one after another; to compare two on equal terms,
 give each the same threads (or run two instances side by side with one thread each, as docs/controller.md did).
 """
 

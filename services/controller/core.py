@@ -1,7 +1,7 @@
 """The controller service's core: validation, dynamic batching and chunk assembly over a `DiffusionPolicy`.
 
 Why a worker thread and a queue: denoising a batch of B observations costs far less than B single ones on
-any device (the DiT's matrix products get wider, the Python overhead of 16 DDIM steps is paid once), so
+any device (the DiT's matrix products get wider, the Python overhead of the DDIM steps is paid once), so
 concurrent requests from several robots are collected for up to `max_wait_ms` or `max_batch` requests and
 denoised together. Inference runs only on that worker — never on a gRPC or event-loop thread, which just wait
 for their request's future — and the queue is bounded, so an overloaded controller answers

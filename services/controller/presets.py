@@ -59,6 +59,9 @@ class ControllerConfig:
     summary_token: bool = False
     # diffusers DDIMScheduler, the paper's table
     train_steps: int = 50
+    # 16 is the paper's. More steps track DDIM's reverse path more finely: the shipped `cpu` checkpoint lifted 72
+    # of 100 single-unseen objects at the first attempt with 25 against 64 with 16 (70 with 50), for ~20 ms
+    # more per chunk on this CPU, so the `cpu` preset samples with 25 (docs/controller.md).
     inference_steps: int = 16
     # Scale of DDIM's starting noise: 1 samples the learnt distribution (the paper); below 1 the chunk is drawn
     # nearer its mode. Inference only, and a property of the weights: on the shipped `cpu` checkpoint 0.5 lifted
@@ -126,7 +129,7 @@ PRESETS: dict[str, ControllerConfig] = {
                          mask_vit_layers=4, mask_vit_heads=12),
         ControllerConfig(preset="cpu", hidden=128, layers=4, heads=4, mlp_ratio=2.0,
                          head_encoder=PATCH_DESCRIPTORS, wrist_encoder=PATCH_DESCRIPTORS, image_size=112,
-                         mask_vit_layers=2, mask_vit_heads=4, noise_scale=0.5, **_CPU_LEARNING),
+                         mask_vit_layers=2, mask_vit_heads=4, noise_scale=0.5, inference_steps=25, **_CPU_LEARNING),
         ControllerConfig(preset="cpu-trainable", hidden=128, layers=4, heads=4, mlp_ratio=2.0,
                          head_encoder=CONV_SMALL, wrist_encoder=CONV_SMALL, image_size=112,
                          mask_vit_layers=2, mask_vit_heads=4, **_CPU_LEARNING),

@@ -50,10 +50,11 @@ def test_cpu_presets_differ_from_the_paper_only_where_measured():
         c = PRESETS[name]
         assert (c.horizon, c.action_frame, c.prediction_type) == (32, "state-relative", "v_prediction")
         assert (c.attn_dropout, c.summary_token) == (0.0, True)
-        same = ("train_steps", "inference_steps", "beta_schedule", "beta_start", "beta_end", "clip_sample",
+        same = ("train_steps", "beta_schedule", "beta_start", "beta_end", "clip_sample",
                 "set_alpha_to_one", "steps_offset", "execute_steps", "control_hz", "action_dim", "state_dim")
         assert {k: c.to_json()[k] for k in same} == {k: paper[k] for k in same}
     assert (PRESETS["cpu"].noise_scale, PRESETS["cpu-trainable"].noise_scale) == (0.5, 1.0)  # as measured
+    assert (PRESETS["cpu"].inference_steps, PRESETS["cpu-trainable"].inference_steps) == (25, 16)  # likewise
     with pytest.raises(InvalidArgument, match="prediction_type 'sample'"):
         preset("cpu", prediction_type="sample")
 

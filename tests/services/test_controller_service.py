@@ -79,7 +79,8 @@ def _mask(w: int = W, h: int = H) -> np.ndarray:
 def test_describe_is_the_handshake(controller):
     desc = controller.describe()
     assert (desc.horizon, desc.action_dim, desc.state_dim) == (HORIZON, ROBOT.dof, ROBOT.dof)
-    assert desc.control_hz == ROBOT.control_hz and desc.execute_steps == 6 and desc.inference_steps == 16
+    assert desc.control_hz == ROBOT.control_hz and desc.execute_steps == 6
+    assert desc.inference_steps == PRESETS["cpu"].inference_steps  # the checkpoint's
     assert desc.image_sizes == SIZES and desc.mask_size == (W, H)
     assert desc.joint_names == list(ROBOT.joint_names)
     assert desc.preset == "cpu" and desc.model_id
