@@ -24,10 +24,6 @@ _ON_TABLE_TOL = 0.004  # [m] a resting object's lowest point sits within this of
 HAND_PARTS = ("palm", "thumb", "index", "middle", "ring", "little")
 _FINGERS = slice(ROBOT.joint_names.index("index"), ROBOT.dof)
 _FINGERS_LOWER, _FINGERS_RANGE = ROBOT.lower[_FINGERS], ROBOT.upper[_FINGERS] - ROBOT.lower[_FINGERS]
-# `finger_closure` at the end of the expert's close phase at or above this: the hand closed on nothing
-# (measured: 0.96-0.98 with the grasp 3-4.5 cm beside a box or a can, 0.58 and 0.70 on them). Policies' grasps
-# that lifted their object closed up to 0.94 over a whole attempt (docs/controller.md).
-CLOSED_ON_NOTHING = 0.9
 
 
 @dataclass(frozen=True)
@@ -173,7 +169,7 @@ class Emulator:
 
     def finger_closure(self) -> float:
         """How far the four fingers (index … little) are closed, 0 (open) … 1 (at their limits), on average.
-        A hand closed on an object stops short of 1; at 1 it closed on nothing (`CLOSED_ON_NOTHING`)."""
+        A hand closed on an object stops short of 1; near 1 it closed on nothing (`spec.CLOSED_ON_NOTHING`)."""
         fingers = self.data.qpos[self._qadr][_FINGERS]
         return float(np.mean((fingers - _FINGERS_LOWER) / _FINGERS_RANGE))
 

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from sim_robot.recorder import SceneSource, derive_seed
+from sim_robot.spec import CLOSED_ON_NOTHING
 
 if TYPE_CHECKING:
     from sim_robot.emulator import Emulator
@@ -150,15 +151,21 @@ class EvalSettings:
     resolution: tuple[int, int] | None = None  # camera size for observing policies; None: the spec's
 
 
+REOPENED_BELOW = 0.5  # finger closure under which a hand that had closed on nothing counts as opened again
+
+
 class _Approach:
     """How near an attempt's hand came to its target: why a failed attempt failed (the hand stopped short,
-    closed beside the object, or touched it and did not lift it)."""
+    closed beside the object, or touched it and did not lift it), and whether a hand that closed on nothing
+    opened again to retry within the attempt."""
 
     def __init__(self) -> None:
         self.closest_m = float("inf")
         self.offset = np.zeros(3)  # grasp site minus the target's centre, world frame, at the closest
         self.parts_touching = 0
         self.closure = 0.0
+        self.closed_on_nothing = False
+        self.reopened = False
 
     def update(self, emulator: "Emulator", target: str) -> None:
         site, _ = emulator.grasp_site_pose()
@@ -167,11 +174,15 @@ class _Approach:
         if distance < self.closest_m:
             self.closest_m, self.offset = distance, site - centre
         self.parts_touching = max(self.parts_touching, len(emulator.hand_touching(target)))
-        self.closure = max(self.closure, emulator.finger_closure())
+        closure = emulator.finger_closure()
+        self.closure = max(self.closure, closure)
+        self.reopened |= self.closed_on_nothing and closure < REOPENED_BELOW
+        self.closed_on_nothing |= closure >= CLOSED_ON_NOTHING
 
     def summary(self) -> dict[str, Any]:
         return {"closest_m": round(self.closest_m, 4), "offset_at_closest_m": np.round(self.offset, 4).tolist(),
-                "hand_parts_touching": self.parts_touching, "fingers_closed": round(self.closure, 3)}
+                "hand_parts_touching": self.parts_touching, "fingers_closed": round(self.closure, 3),
+                "closed_on_nothing": self.closed_on_nothing, "reopened": self.reopened}
 
 
 class _EpisodeRun:
@@ -316,6 +327,12 @@ def _rates(rows: list[dict[str, Any]], attempts: int) -> dict[str, Any]:
             "touched_target": round(float(np.mean([a["hand_parts_touching"] > 0 for a in failed])), 3),
             "fingers_closed": round(float(np.mean([a["fingers_closed"] >= 0.5 for a in failed])), 3),
         }
+    # Attempts whose hand closed on nothing, opened again and (or not) lifted the target in the same attempt.
+    tried = [(a, k == r["attempts"] - 1 and r["success"]) for r in rows
+             for k, a in enumerate(r.get("approaches", [])) if a.get("closed_on_nothing")]
+    if tried:
+        out["closed_on_nothing"] = {"count": len(tried), "reopened": sum(a["reopened"] for a, _ in tried),
+                                    "lifted_after": sum(a["reopened"] and ok for a, ok in tried)}
     return out
 
 

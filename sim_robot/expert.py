@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim_robot.emulator import CLOSED_ON_NOTHING, Emulator
+from sim_robot.emulator import Emulator
 from sim_robot.ik import ArmIK
-from sim_robot.spec import ROBOT
+from sim_robot.spec import CLOSED_ON_NOTHING, ROBOT
 
 # Hand geometry the planner relies on (see assets/robot.xml): fingers curl down at hand x ~ +0.05, the
 # thumb stands at x ~ -0.05, so the object is squeezed along the hand's x axis.

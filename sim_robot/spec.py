@@ -113,3 +113,8 @@ ROBOT = RobotSpec(
 
 STATE_DIM = ROBOT.dof
 ACTION_DIM = ROBOT.dof
+
+# `Emulator.finger_closure` at or above this after closing: the hand closed on nothing (measured at the end of the
+# expert's close phase: 0.96-0.98 with the grasp 3-4.5 cm beside a box or a can, 0.58 and 0.70 on them; policies'
+# grasps that lifted their object closed up to 0.94 over a whole attempt, docs/controller.md).
+CLOSED_ON_NOTHING = 0.9

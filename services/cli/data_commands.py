@@ -74,6 +74,9 @@ def _eval_grasp(args: argparse.Namespace) -> int:
         print(f"failed attempts: {failed['count']}, palm at {100 * failed['closest_m_p50']:.1f} cm from the target's "
               f"centre at its closest (median), {failed['touched_target']:.0%} touched it, "
               f"{failed['fingers_closed']:.0%} closed the fingers")
+    if nothing := agg.get("closed_on_nothing"):
+        print(f"closed on nothing in {nothing['count']} attempts: opened again in {nothing['reopened']}, "
+              f"then lifted the target in {nothing['lifted_after']}")
     print(f"wrote {out}")
     return 0
 

@@ -78,6 +78,33 @@ def test_policy_interface_renders_only_what_is_observed():
     assert _Counting.seen == [(True, False, True)] * 3
 
 
+class _CloseThenOpen(Policy):
+    """Closes the hand where it is (beside nothing), then opens it again: a retry that never reaches the box."""
+
+    observes = frozenset()
+
+    def reset(self, emulator, target):
+        from sim_robot.expert import CLOSED, OPEN
+        from sim_robot.spec import ROBOT
+
+        self._closed, self._open, self._t = emulator.state(), emulator.state(), 0
+        self._closed[ROBOT.hand_slice], self._open[ROBOT.hand_slice] = CLOSED, OPEN
+
+    def act(self, obs):
+        self._t += 1
+        return self._closed if self._t <= 30 else self._open
+
+
+def test_a_hand_that_closed_on_nothing_and_opened_again_is_counted():
+    register_policy("close-then-open", lambda seed: _CloseThenOpen())
+    result = evaluate_grasp("close-then-open", scenes=SCENES, attempts=2, max_steps=60, hold_seconds=HOLD)
+    approaches = result["per_episode"][0]["approaches"]
+    assert [(a["closed_on_nothing"], a["reopened"]) for a in approaches] == [(True, True)] * 2, approaches
+    assert result["aggregated"]["closed_on_nothing"] == {"count": 2, "reopened": 2, "lifted_after": 0}
+    expert = evaluate_grasp("expert", scenes=SCENES, hold_seconds=HOLD)  # closes on the box: nothing to count
+    assert "closed_on_nothing" not in expert["aggregated"]
+
+
 def test_success_at_k():
     rows = [{"condition": "a", "success": True, "attempts": 1}, {"condition": "a", "success": True, "attempts": 3},
             {"condition": "b", "success": False, "attempts": 3}, {"condition": "b", "success": True, "attempts": 2}]

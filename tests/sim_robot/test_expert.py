@@ -143,7 +143,7 @@ def test_lookahead_finds_a_grasp_where_the_planners_own_fails():
 
 @pytest.mark.parametrize("carried", [True, False])
 def test_after_closing_on_nothing_the_expert_opens_and_grasps_again(carried):
-    from sim_robot.emulator import CLOSED_ON_NOTHING
+    from sim_robot.spec import CLOSED_ON_NOTHING
     from sim_robot.recorder import GraspOffset
     from sim_robot.success import hold_test
 
