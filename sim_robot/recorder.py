@@ -406,8 +406,8 @@ def collect(
                             inflight.popleft()
                             handle(result)
                     except BrokenProcessPool as exc:
-                        # A worker killed by a signal (a segfault in rendering once in ~600 attempts, the OOM
-                        # killer) would otherwise leave its attempt unanswered and the collection hanging.
+                        # A worker killed by a signal (a segfault in libc once in ~600 attempts on 2026-12-18, the
+                        # OOM killer) would otherwise leave its attempt unanswered and the collection hanging.
                         crashes += 1
                         if crashes > MAX_WORKER_CRASHES:
                             raise RuntimeError(f"{out_dir}: recording workers died {crashes} times (last with "
