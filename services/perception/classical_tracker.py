@@ -65,7 +65,10 @@ class TrackerTuning:
     min_match_px: int = 40  # a mask smaller than this is too little to measure its motion: predict instead
     follow_band_scale: float = 0.1  # while followed, the mask may change only this close to its last shape...
     follow_band_px: int = 4  # ...in pixels at least (a wide band lets a cut creep onto the hand frame by frame)
-    rest_level: int = 12  # a pixel within this of the rest frame shows what it showed then
+    regrow_fraction: float = 0.3  # ...unless it holds less than this of the first-frame area
+    rest_level: int = 12  # a pixel within this of the rest frame shows what it showed then...
+    change_relative: float = 0.25  # ...or within this share of its brightness where that is less (also for the
+    change_least: int = 4  # motion's match under a steady light), but never less than this: dark is not noisy
     settle_frames: int = 3  # a moved object still for this many frames, with this much of its first-frame...
     settle_fraction: float = 0.4  # ...area seen, becomes the new rest reference
     rest_margin_px: int = 2  # an object at rest stays inside its rest silhouette grown by this
@@ -174,8 +177,10 @@ class ClassicalTrack:
         elif self.unseen == 0:
             # Under a changing light (no rest cues) the cut may move further per frame: the object's colours
             # change under it; under a steady light unchanged scenery bounds it and a narrow band suffices.
-            found = self._recut(image, _shift(self.mask, motion), follow if steady_light else band, previous,
-                                motion, sure_background=scenery | self._outside_rest())
+            # A track followed down to a small part of the object may grow back as the object turns into view.
+            part = np.count_nonzero(self.mask) < t.regrow_fraction * self.reference_area
+            found = self._recut(image, _shift(self.mask, motion), follow if steady_light and not part else band,
+                                previous, motion, sure_background=scenery | self._outside_rest())
         if found is None and not (self.resting and steady_light):
             motion = None
             # The moving arm is not the object waiting — unless where the arm is is known: then a moving region
@@ -221,7 +226,7 @@ class ClassicalTrack:
         """Pixels that show what they showed in the rest frame; None when the light itself changed (disco:
         most of the view changes every frame, and "unchanged" would say nothing about objects)."""
         t = self.tuning
-        same = _same(image, self.rest_image, t.rest_level)
+        same = _same(image, self.rest_image, t.rest_level, relative=t.change_relative, least=t.change_least)
         return same if np.mean(same[::4, ::4]) >= t.steady_light_fraction else None
 
     def _still_visible(self, image: np.ndarray, unchanged: np.ndarray):
@@ -315,8 +320,14 @@ class ClassicalTrack:
         w, h = self.size
         inside = (xs + dx >= 0) & (xs + dx < w) & (ys + dy >= 0) & (ys + dy < h)
         ys, xs = ys[inside], xs[inside]
-        change = cv2.absdiff(image[ys + dy, xs + dx], previous[ys, xs]).max(axis=1)
-        return int(np.count_nonzero(change <= self.tuning.changed_level))
+        now, before = image[ys + dy, xs + dx], previous[ys, xs]
+        change = cv2.absdiff(now, before).max(axis=1)
+        t = self.tuning
+        if not self.steady_light:  # the light itself changes the colours from frame to frame
+            return int(np.count_nonzero(change <= t.changed_level))
+        bright = np.maximum(now.max(axis=1), before.max(axis=1)).astype(np.float32)
+        allowed = np.clip(t.change_relative * bright, t.change_least, t.changed_level)
+        return int(np.count_nonzero(change <= allowed))
 
     def _visible(self, area: int, followed: bool) -> bool:
         t = self.tuning
@@ -393,10 +404,18 @@ class ClassicalTrack:
         return self._recut(image, seed, band, sure_background=scenery)
 
 
-def _same(image: np.ndarray, before: np.ndarray, level: int) -> np.ndarray:
-    """Pixels whose every channel is within `level` of `before`."""
+def _same(image: np.ndarray, before: np.ndarray, level: int, relative: float = 0.0, least: int = 0) -> np.ndarray:
+    """Pixels whose every channel is within `level` of `before` — with `relative`, within that share of the
+    brighter of the two (at least `least`) where that is less: a black ball pushed over a black pad changes its
+    pixels by a few levels, which is a change there."""
     change = cv2.absdiff(image, before)
-    return cv2.max(cv2.max(change[..., 0], change[..., 1]), change[..., 2]) <= level
+    change = cv2.max(cv2.max(change[..., 0], change[..., 1]), change[..., 2])
+    if relative <= 0.0:
+        return change <= level
+    bright = cv2.max(image, before)
+    bright = cv2.max(cv2.max(bright[..., 0], bright[..., 1]), bright[..., 2])
+    allowed = cv2.min(cv2.max(cv2.convertScaleAbs(bright, alpha=relative), least), level)
+    return change <= allowed
 
 
 def _darkened(image: np.ndarray, before: np.ndarray, least: float = 0.25) -> np.ndarray:

@@ -105,3 +105,19 @@ def test_an_arm_sweeping_over_a_ball_at_rest_leaves_the_whole_ball_tracked():
     perception = service.build_core(service.Settings())
     row = track_episode(perception, episode, robot_masks=True)
     assert row["track_iou"] > 0.85, row["ious"]
+
+
+def test_a_black_ball_pushed_over_the_black_mouse_pad_is_found_where_it_went():
+    """A recorded held-out episode (seed 2, black mouse pad): the ball pushed 4 cm differs from the pad by a
+    few levels, which an absolute change level reads as no change — the track stayed on its old place and
+    never found it again (IoU 0.31, no recovery). Judged relative to brightness, the push is seen at once."""
+    from services.perception import service
+    from services.perception.evaluation import record_episode, track_episode
+    from sim_robot.splits import generate
+
+    scene = generate("unseen-backgrounds", 12, 2)[0]
+    episode = record_episode(scene, 2, disturb=True)
+    perception = service.build_core(service.Settings())
+    row = track_episode(perception, episode, robot_masks=True)
+    assert row["recovery_s"] is not None and row["recovery_s"] <= 1.0, row["ious"]
+    assert row["track_iou"] > 0.65, row["ious"]

@@ -173,3 +173,27 @@ def test_told_where_the_robot_is_a_lost_object_is_found_again_while_it_is_carrie
         found[told] = ious
     assert min(found[True]) > 0.8, found
     assert np.mean(found[False]) < 0.5, "without the robot mask the carried object is lost (the case)"
+
+
+def test_a_black_object_pushed_over_a_black_cover_is_found_where_it_went():
+    # Dark on dark, a few levels apart: an absolute change level sees no change where the object went, the
+    # level relative to brightness does. A white strip keeps the exposure gain at 1, as the table around a cover.
+    rng = np.random.default_rng(1)
+    cover = np.clip(np.array([16.0, 16.0, 19.0]) + rng.normal(0, 0.7, (H, W, 3)), 0, 255)
+    cover[:, :20] = 230
+
+    def frame(centre):
+        image = cover.copy()
+        disc = _disc(centre)
+        yy, _ = np.mgrid[:H, :W]
+        shade = 1.0 - 0.3 * (yy - centre[1] + 14) / 28
+        image[disc] = np.array([8.0, 11.0, 26.0])[None, :] * shade[disc][:, None]
+        return image.astype(np.uint8), disc
+
+    image, truth = frame((80, 60))
+    track = ClassicalTracker().start(image, truth)
+    track.step(image)
+    image, truth = frame((91, 63))  # pushed by 11 px: most of it still overlaps where it was
+    for _ in range(5):
+        mask, _ = track.step(image)
+    assert iou(mask, truth) > 0.8
