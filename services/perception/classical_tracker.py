@@ -77,6 +77,8 @@ class TrackerTuning:
     back_inside_fraction: float = 0.8  # a track this much inside its rest silhouette, whose silhouette...
     back_visible_fraction: float = 0.6  # ...shows this much as it did at rest, is at rest again
     moved_away_fraction: float = 0.05  # a hidden object at rest is re-found elsewhere only this much of it at once
+    held_outline: float = 0.6  # under a changing light, a lost object whose outline correlates this well with...
+    # ...its rest frame's is still where it rested
     arrivals_confidence: float = 0.4  # frames less sure than this teach the arrivals model nothing
     exposure_white: float = 235.0  # frames are scaled so that the first frame's brightest part reaches this...
     max_gain: float = 6.0  # ...by at most this factor
@@ -189,6 +191,8 @@ class ClassicalTrack:
             found = self._redetect(image, band, scenery, steady)
             if found is not None:
                 self.resting = False
+        if found is None and not steady_light:
+            found = self._held_at_rest(image)
         if found is None:
             self.unseen += 1
             self.velocity *= 0.5
@@ -269,6 +273,36 @@ class ClassicalTrack:
         # ...and shows more of the object there than the track holds: an object shifting inside its silhouette
         # in the hand shows less of it unchanged than the cut that follows it.
         return found is not None and np.count_nonzero(found[0]) >= max(t.back_visible_fraction * rest, last)
+
+    def _held_at_rest(self, image: np.ndarray):
+        """Under a changing light, the rest silhouette when the track was last there and the object's outline
+        still shows there (its edges, not its colours: the disco light recolours the object and the cut and the
+        colour search lose it while it has not moved); None otherwise. The robot's pixels are left out."""
+        t = self.tuning
+        last = np.count_nonzero(self.mask)
+        near = cv2.dilate(self.rest_mask.astype(np.uint8), disk(t.rest_margin_px)) > 0
+        if last == 0 or np.count_nonzero(self.mask & near) < t.back_inside_fraction * last:
+            return None
+        box = mask_box(self.rest_mask)
+        w, h = self.size
+        pad = t.ring_px
+        x1, y1 = max(0, int(box[0]) - pad), max(0, int(box[1]) - pad)
+        x2, y2 = min(w, int(box[2]) + pad), min(h, int(box[3]) + pad)
+        free = np.ones((y2 - y1, x2 - x1), dtype=bool) if self._robot is None else ~self._robot[y1:y2, x1:x2]
+        free &= cv2.dilate(self.rest_mask[y1:y2, x1:x2].astype(np.uint8), disk(pad)) > 0
+        if np.count_nonzero(free) < t.back_visible_fraction * np.count_nonzero(self.rest_mask):
+            return None
+        now, then = (_edges(frame[y1:y2, x1:x2])[free] for frame in (image, self.rest_image))
+        now, then = now - now.mean(), then - then.mean()
+        agreement = float((now * then).sum() / (np.sqrt((now ** 2).sum() * (then ** 2).sum()) + 1e-6))
+        if agreement < t.held_outline:
+            return None
+        mask = self.rest_mask if self._robot is None else self.rest_mask & ~self._robot
+        if np.count_nonzero(mask) < t.min_visible_px:
+            return None
+        self.resting = True
+        bins = colour_bins(image[y1:y2, x1:x2])
+        return mask, (x1, y1, x2, y2), bins, np.full(bins.shape, agreement * 0.5, np.float32)
 
     def _outside_rest(self) -> np.ndarray:
         """Pixels an object at rest cannot cover: outside its rest silhouette grown by a margin. The arm and
@@ -416,6 +450,12 @@ def _same(image: np.ndarray, before: np.ndarray, level: int, relative: float = 0
     bright = cv2.max(cv2.max(bright[..., 0], bright[..., 1]), bright[..., 2])
     allowed = cv2.min(cv2.max(cv2.convertScaleAbs(bright, alpha=relative), least), level)
     return change <= allowed
+
+
+def _edges(image: np.ndarray) -> np.ndarray:
+    """Gradient magnitude of the grey image: where outlines are, whatever colour the light gives them."""
+    grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY).astype(np.float32)
+    return cv2.magnitude(cv2.Sobel(grey, cv2.CV_32F, 1, 0), cv2.Sobel(grey, cv2.CV_32F, 0, 1))
 
 
 def _darkened(image: np.ndarray, before: np.ndarray, least: float = 0.25) -> np.ndarray:

@@ -121,3 +121,18 @@ def test_a_black_ball_pushed_over_the_black_mouse_pad_is_found_where_it_went():
     row = track_episode(perception, episode, robot_masks=True)
     assert row["recovery_s"] is not None and row["recovery_s"] <= 1.0, row["ious"]
     assert row["track_iou"] > 0.65, row["ious"]
+
+
+def test_under_the_disco_light_an_object_lost_while_the_arm_passes_is_held_where_its_outline_still_shows():
+    """A recorded episode (seed 3, disco light): the arm swept over the purple box, the recoloured box matched
+    neither the cut nor the colour search, and the track stayed empty while the box sat where it was (IoU
+    0.23). Its outline still shows there, so the rest silhouette is held until the hand takes it."""
+    from services.perception import service
+    from services.perception.evaluation import record_episode, track_episode
+    from sim_robot.splits import generate
+
+    scene = generate("unseen-lightings", 12, 3)[6]
+    episode = record_episode(scene, 3 + 6)
+    perception = service.build_core(service.Settings())
+    row = track_episode(perception, episode, robot_masks=True)
+    assert row["track_iou"] > 0.6, row["ious"]
