@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from sim_robot.comparison import wilson_interval
 from sim_robot.recorder import SceneSource, derive_seed
 from sim_robot.spec import CLOSED_ON_NOTHING
 
@@ -307,10 +308,11 @@ def _run_group_job(job: tuple) -> list[dict[str, Any]]:
 # ------------------------------------------------------------------------------------------------ aggregate
 def _rates(rows: list[dict[str, Any]], attempts: int) -> dict[str, Any]:
     n = len(rows)
-    at = {str(k): (sum(r["success"] and r["attempts"] <= k for r in rows) / n if n else 0.0)
-          for k in range(1, attempts + 1)}
+    lifted = {str(k): sum(r["success"] and r["attempts"] <= k for r in rows) for k in range(1, attempts + 1)}
+    at = {k: (c / n if n else 0.0) for k, c in lifted.items()}
     out = {"episodes": n, "successes": sum(r["success"] for r in rows),
            "success_rate": at[str(attempts)] if n else 0.0, "success_at": at,
+           "success_at_ci95": {k: [round(v, 4) for v in wilson_interval(c, n)] for k, c in lifted.items()},
            "mean_attempts": (sum(r["attempts"] for r in rows) / n) if n else 0.0}
     reported: dict[str, list[float]] = {}  # policies' own per-episode figures, averaged
     for r in rows:

@@ -64,7 +64,7 @@ def _eval_grasp(args: argparse.Namespace) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=1) + "\n")
     agg = results["aggregated"]
-    at = ", ".join(f"@{k} {v:.1%}" for k, v in agg["success_at"].items())
+    at = ", ".join(f"@{k} {v:.1%} ({_interval(agg['success_at_ci95'][k])})" for k, v in agg["success_at"].items())
     print(f"{args.policy}: {agg['successes']}/{agg['episodes']} episodes succeeded ({at})"
           + "".join(f", mean {k} {v:.3f}" for k, v in agg.get("policy_mean", {}).items()))
     for cond, row in agg["per_condition"].items():
@@ -112,6 +112,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_collect)
 
 
+def _interval(ci: list[float]) -> str:
+    return f"95 % {ci[0]:.0%}–{ci[1]:.0%}"
+
+
+def _eval_compare(args: argparse.Namespace) -> int:
+    from sim_robot.comparison import compare_reports
+
+    try:
+        reports = [json.loads(Path(p).read_text()) for p in (args.first, args.second)]
+        result = compare_reports(*reports, attempt=args.attempt)
+    except (OSError, ValueError, KeyError) as exc:  # KeyError: not a grasp report
+        raise InvalidArgument(f"cannot compare {args.first} and {args.second}: {exc!r}") from exc
+    n = result["episodes"]
+    print(f"{n} episodes in both (success within {args.attempt} attempt(s)"
+          + (f"; {result['unpaired']} in one report only, left out" if result["unpaired"] else "") + ")")
+    for name, path in (("first", args.first), ("second", args.second)):
+        side = result[name]
+        print(f"  {path}: {side['successes']}/{n} = {side['rate']:.1%} ({_interval(side['ci95'])})")
+    print(f"lifted by the first only {result['only_first']}, by the second only {result['only_second']}: "
+          f"p = {result['p_value']:.3f} (McNemar, exact; below 0.05 the two differ)")
+    if args.out:
+        Path(args.out).write_text(json.dumps(result, indent=1) + "\n")
+    return 0
+
+
 def register_eval(ev: argparse._SubParsersAction) -> None:
     """`dexgrasp eval grasp`; `ev` is the `eval` group's subparsers."""
     from sim_robot.evaluation import DEFAULT_ATTEMPTS, DEFAULT_MAX_STEPS, POLICIES
@@ -151,3 +176,11 @@ def register_eval(ev: argparse._SubParsersAction) -> None:
     p.add_argument("--hold", type=float, default=None, help="hold time in seconds (default: the paper's 20 s)")
     p.add_argument("--resolution", default=None, help="camera size WxH for policies that observe images")
     p.set_defaults(func=_eval_grasp)
+
+    p = ev.add_parser("compare", help="two grasp reports on the same episodes: rates with 95 % intervals and "
+                                      "whether they differ (paired, McNemar's exact test)")
+    p.add_argument("first", help="a `dexgrasp eval grasp` results JSON")
+    p.add_argument("second", help="another, run on the same split, episodes and seed")
+    p.add_argument("--attempt", type=int, default=1, help="compare success within this many attempts")
+    p.add_argument("--out", help="also write the comparison as JSON")
+    p.set_defaults(func=_eval_compare)
