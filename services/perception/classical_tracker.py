@@ -4,7 +4,9 @@ mask moved by the measured shift and re-cut by GrabCut; a lost one is searched f
 The scene is static except for the arm, the hand and what they move, so the frame at which the object was last
 seen at rest (the first frame, or the frame it settled in after a push) is a background model: under a steady
 light every pixel that still shows what it showed then is unchanged scenery — or, inside the rest silhouette,
-the object itself, visible. Each frame:
+the object itself, visible (a pixel shows what it showed when it is within a level of it, or within a share of
+its brightness where that is less: a black ball over a black pad differs by a few levels, a change there).
+Each frame:
 1. measure the object's shift by masked template matching of its last mask against the new frame (a lift is
    followed from its first frame); while at rest, the shift counts only when more of the object matches it than
    still shows where it rested (a grey arm sweeping over a grey can matches some shift, the can's rest pixels
@@ -20,7 +22,8 @@ the object itself, visible. Each frame:
 4. hidden or lost, a window growing every frame is searched for a region of the object's colours that came in
    since the rest frame, and re-cut (re-detection after a push, an occlusion, or a lift out of sight); a moving
    object still for a few frames and seen well becomes at rest there, and one whose track stayed at its rest
-   place while its rest silhouette shows again as it did (an arm swept over it) is at rest again.
+   place while its rest silhouette shows again as it did (an arm swept over it) is at rest again; under a
+   changing light, one lost where it rested whose outline still shows there is held there.
 The colour model's background learns the ring around the object and, under a steady light, a second model learns
 what came in (the arm and hand): the object is judged against that one, so a white lid is not "table".
 Confidence is the mean colour posterior inside the mask times the visible fraction of the first-frame area.
