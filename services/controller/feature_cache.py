@@ -1,21 +1,23 @@
 """Encoder inputs of a dataset, computed once and memory-mapped for every epoch after.
 
-Layout: `<cache>/<encoder>@<input px>/<dataset recipe>/<episode key>-<steps>.<camera>.v<k>.npy` holds float16 tokens
-[T, L, D] of a frozen encoder's variant k — k = 0 the frames as recorded, k ≥ 1 with the paper's colour jitter
-(seeded per episode, camera and k), so augmentation survives caching; `pixels@<px>/<recipe>/<episode key>-<steps>.
-<camera>.px.npy` the frames of a camera whose encoder trains, resized to its input as uint8 [T, 3, S, S] (jittered
-afresh at every draw: reading and resizing recorded frames cost ~6× the encoder's own step); and
-`<episode key>.mask<px>.npy` the target masks resized to the encoder input, area-averaged to uint8 0..255. With
-table covers (`table_covers.TableCovers`) a share of the jittered token variants shows another table cover first,
-with a light jitter (`augment.LightJitter`) a share another light; their directory is named after them
-(`<encoder>@<px>+covers<share>+light<share>`). The recipe is a hash of how the dataset was made
-(its collection settings and camera sizes), not of its episode list, so a dataset that grows keeps its cache. Files are written to a temporary name and
-renamed, so an interrupted build resumes where it stopped and never leaves a partial file under a final name.
-Plain .npy arrays (`allow_pickle=False`), never pickles.
+Layout, `<episode>` being an episode's key, length and a hash of its recorded states:
+`<cache>/<encoder>@<input px>/<dataset recipe>/<episode>.<camera>.v<k>.npy` holds float16 tokens [T, L, D] of a
+frozen encoder's variant k — k = 0 the frames as recorded, k ≥ 1 with the paper's colour jitter (seeded per
+episode, camera and k), so augmentation survives caching; `pixels@<px>/<recipe>/<episode>.<camera>.px.npy` the
+frames of a camera whose encoder trains, resized to its input as uint8 [T, 3, S, S] (jittered afresh at every
+draw: reading and resizing recorded frames cost ~6× the encoder's own step); and `<episode>.mask<px>.npy` the
+target masks resized to the encoder input, area-averaged to uint8 0..255. With table covers
+(`table_covers.TableCovers`) a share of the jittered token variants shows another table cover first, with a light
+jitter (`augment.LightJitter`) a share another light; their directory is named after them
+(`<encoder>@<px>+covers<share>+light<share>`). The recipe is a hash of how the dataset was made (its collection
+settings and camera sizes), not of its episode list, so a dataset that grows keeps its cache. Files are written to
+a temporary name and renamed, so an interrupted build resumes where it stopped and never leaves a partial file
+under a final name. Plain .npy arrays (`allow_pickle=False`), never pickles.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import uuid
 from pathlib import Path
@@ -54,6 +56,7 @@ class FeatureCache:
         self.seed = seed
         self.input_size = encoders["head"].spec.input_size
         self.fingerprint = recipe_fingerprint(dataset)
+        self._stems: dict[int, str] = {}
         self.pixel_cameras = tuple(cam for cam in CAMERAS if encoders[cam].spec.trainable)
         if (covers is not None or light is not None) and self.pixel_cameras:
             raise ValueError(f"table covers and light jitter go into cached token variants; the "
@@ -83,8 +86,15 @@ class FeatureCache:
         return self.mask_dir / f"{self._stem(episode)}.mask{self.input_size}.npy"
 
     def _stem(self, episode: int) -> str:
-        info = self.dataset.episodes[episode]
-        return f"{info.key}-{info.steps}"
+        """Names an episode's files by its key, length and recorded states: a dataset recorded again into the same
+        directory with the same settings has the same recipe and keys, and its episodes the same lengths more
+        often than not, so only the content tells its files from the old recording's (whose tokens would
+        otherwise be read against the new actions)."""
+        if episode not in self._stems:
+            info = self.dataset.episodes[episode]
+            state = np.ascontiguousarray(self.dataset.episode(episode).state[...], dtype=np.float32)
+            self._stems[episode] = f"{info.key}-{info.steps}-{hashlib.sha256(state.tobytes()).hexdigest()[:8]}"
+        return self._stems[episode]
 
     def build(self, episodes: list[int], batch: int = 32, progress: bool = True) -> None:
         for d in (*self.dirs.values(), self.mask_dir):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -327,3 +328,25 @@ def test_torchrun_trains_with_two_gloo_processes(tiny_dataset, tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     meta = json.loads((tmp_path / "ddp" / FINAL / "config.json").read_text())
     assert meta["training"]["world"] == 2 and meta["training"]["step"] == 4
+
+
+def test_a_dataset_recorded_again_in_place_does_not_read_the_old_recordings_tokens(tmp_path):
+    # Same directory, same collection settings (same recipe), same keys and lengths: only the content differs.
+    from tests.services.conftest import write_tiny_dataset
+
+    path, cache_root = tmp_path / "data", tmp_path / "cache"
+    write_tiny_dataset(path, episodes=2, seed=0)
+    encoder = build_encoder(PATCH_DESCRIPTORS)
+    FeatureCache(cache_root, Dataset(path), {"head": encoder, "wrist": encoder}).build([0, 1], progress=False)
+    shutil.rmtree(path)
+    write_tiny_dataset(path, episodes=2, seed=1)
+    manifest = json.loads((path / "manifest.json").read_text())
+    manifest["collection"] = {"test": 0}
+    (path / "manifest.json").write_text(json.dumps(manifest))
+    dataset = Dataset(path)
+    cache = FeatureCache(cache_root, dataset, {"head": encoder, "wrist": encoder})
+    cache.build([0, 1], progress=False)
+    cached = cache.open([1]).gather("head", np.array([0]), np.array([5]), np.array([0]))
+    with torch.inference_mode():
+        want = encoder(to_pixels(np.asarray(dataset.episode(1).head[5])[None], encoder.spec.input_size))
+    assert torch.allclose(cached.float(), want, atol=1e-2)
