@@ -159,7 +159,13 @@ class GraspLoop:
             task.attempts += 1
             self._save()
             obs = self._observe()
-            grounding = self._retried("planner.ground", self.s.planner.ground, instruction, obs.head)
+            try:
+                grounding = self._retried("planner.ground", self.s.planner.ground, instruction, obs.head)
+            except FailedPrecondition as exc:
+                # The planner no longer sees what the instruction names (taken, knocked out of view, hidden):
+                # another attempt at it would grasp whatever resembles it; the next proposal sees the table anew.
+                self._emit("grounding", f"{instruction} → not found: {exc}", error=str(exc))
+                return False
             self._emit("grounding", f"{instruction} → {grounding.label or 'object'} at "
                        f"{np.round(grounding.box).astype(int).tolist()}", box=grounding.box, label=grounding.label,
                        description=grounding.description, raw_text=grounding.trace.raw_text)

@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 from dexgrasp_client.controller import ControllerDescription, ImageInput
-from dexgrasp_client.errors import InvalidArgument, Unavailable
+from dexgrasp_client.errors import FailedPrecondition, InvalidArgument, Unavailable
 from dexgrasp_client.perception import TrackingResult
 from dexgrasp_client.planner import Completion, Grounding, Proposal, Trace, Verification
 from dexgrasp_client.types import ActionChunk
@@ -23,14 +23,17 @@ BOX = np.array([10.0, 8.0, 30.0, 24.0])
 class ScriptedPlanner:
     """Done after `needed` verified grasps, or from the `vanish_at`-th completion check on (the objects were
     knocked out of view); `verdicts` are the verification answers in turn; the first `ground_failures`
-    groundings answer Unavailable."""
+    groundings answer Unavailable; the groundings numbered in `not_found` (from 1) find nothing the instruction
+    names (FailedPrecondition)."""
 
-    def __init__(self, verdicts=(True,), needed: int = 1, ground_failures: int = 0, vanish_at: int = 0) -> None:
+    def __init__(self, verdicts=(True,), needed: int = 1, ground_failures: int = 0, vanish_at: int = 0,
+                 not_found: tuple[int, ...] = ()) -> None:
         self.verdicts = list(verdicts)
         self.needed = needed
         self.verified = 0
         self.ground_failures = ground_failures
         self.vanish_at = vanish_at
+        self.not_found = not_found
         self.calls: list[str] = []
 
     def check_completion(self, prompt, initial_head, current_head) -> Completion:
@@ -47,6 +50,8 @@ class ScriptedPlanner:
         if self.ground_failures > 0:
             self.ground_failures -= 1
             raise Unavailable("planner backend is restarting")
+        if self.calls.count("ground") in self.not_found:
+            raise FailedPrecondition(f"nothing red is seen for {instruction!r}; seen: a blue ball")
         return Grounding(BOX.copy(), "cube", "a red cube", TRACE)
 
     def verify(self, instruction, head, wrist) -> Verification:

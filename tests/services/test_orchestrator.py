@@ -104,6 +104,23 @@ def test_an_attempt_never_verified_ends_at_its_step_limit_then_the_robot_resets_
     assert kinds.index("reset") < kinds.index("grounding", kinds.index("attempt"))
 
 
+def test_an_instruction_the_planner_no_longer_grounds_is_left_for_a_new_proposal(robot):
+    # Attempt 1 fails; for attempt 2 the planner sees nothing the instruction names (the object was knocked
+    # away): no attempt at whatever resembles it — the next round proposes anew.
+    planner = ScriptedPlanner(verdicts=[], not_found=(2,))
+    orch = _orchestrator(robot, planner)
+    try:
+        task, events = _run(orch, max_attempts_per_grasp=3, max_grasps=2)
+    finally:
+        orch.close()
+    kinds = [e.kind for e in events]
+    assert task.status == TaskStatus.FAILED and planner.calls.count("propose") == 2
+    lost = [i for i, e in enumerate(events) if e.kind == "grounding" and "error" in e.payload]
+    assert len(lost) == 1 and "nothing red is seen" in events[lost[0]].payload["error"]
+    assert kinds.count("attempt") == 1 + 3  # one before the object was lost, three at the new proposal
+    assert kinds.index("proposal", lost[0]) < kinds.index("attempt", lost[0])
+
+
 def test_nothing_left_to_grasp_after_failed_attempts_is_a_failed_task_not_a_done_one(robot):
     orch = _orchestrator(robot, ScriptedPlanner(verdicts=[], vanish_at=2))
     try:

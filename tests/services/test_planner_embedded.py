@@ -95,6 +95,11 @@ def test_a_prompt_for_a_colour_nothing_on_the_table_has_is_refused_not_grasped_o
     with pytest.raises(FailedPrecondition, match="nothing orange is seen"):
         planner.propose("grasp the orange fruit", head, head)  # not the pink yogurt, the closest in shape
     assert "pink" in planner.propose("grasp the pink yogurt", head, head).instruction
+    # Grounding an instruction whose colour is foreign to every object refuses too, rather than box another one;
+    # a near miss of colour naming (the words name a colour close to the object's seen one) still grounds.
+    with pytest.raises(FailedPrecondition, match="nothing orange is seen .* the closest is"):
+        planner.ground("Grasp the orange round object on the left.", head)
+    assert planner.ground("Grasp the purple box.", head).label.startswith("purple")
 
 
 def test_the_target_completion_benchmark_checks_start_push_and_removal(make_planner):
