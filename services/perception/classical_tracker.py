@@ -305,6 +305,8 @@ class ClassicalTrack:
             return None
         self.resting = True
         bins = colour_bins(image[y1:y2, x1:x2])
+        # The colours say nothing under this light: the confidence is the outline's agreement, halved so that the
+        # frame teaches the colour model nothing (below `confident`).
         return mask, (x1, y1, x2, y2), bins, np.full(bins.shape, agreement * 0.5, np.float32)
 
     def _outside_rest(self) -> np.ndarray:
