@@ -267,24 +267,25 @@ class ClassicalTrack:
         table leaves its rest place looking as it did, but its track went with it."""
         t = self.tuning
         last, rest = np.count_nonzero(self.mask), np.count_nonzero(self.rest_mask)
-        if last == 0 or rest == 0:
-            return False
-        near = cv2.dilate(self.rest_mask.astype(np.uint8), disk(t.rest_margin_px)) > 0
-        if np.count_nonzero(self.mask & near) < t.back_inside_fraction * last:
+        if rest == 0 or not self._track_at_rest_place():
             return False
         found = self._still_visible(image, unchanged)
         # ...and shows more of the object there than the track holds: an object shifting inside its silhouette
         # in the hand shows less of it unchanged than the cut that follows it.
         return found is not None and np.count_nonzero(found[0]) >= max(t.back_visible_fraction * rest, last)
 
+    def _track_at_rest_place(self) -> bool:
+        """Whether the track is (nearly all) inside the rest silhouette grown by the rest margin."""
+        last = np.count_nonzero(self.mask)
+        near = cv2.dilate(self.rest_mask.astype(np.uint8), disk(self.tuning.rest_margin_px)) > 0
+        return last > 0 and np.count_nonzero(self.mask & near) >= self.tuning.back_inside_fraction * last
+
     def _held_at_rest(self, image: np.ndarray):
         """Under a changing light, the rest silhouette when the track was last there and the object's outline
         still shows there (its edges, not its colours: the disco light recolours the object and the cut and the
         colour search lose it while it has not moved); None otherwise. The robot's pixels are left out."""
         t = self.tuning
-        last = np.count_nonzero(self.mask)
-        near = cv2.dilate(self.rest_mask.astype(np.uint8), disk(t.rest_margin_px)) > 0
-        if last == 0 or np.count_nonzero(self.mask & near) < t.back_inside_fraction * last:
+        if not self._track_at_rest_place():
             return None
         box = mask_box(self.rest_mask)
         w, h = self.size
