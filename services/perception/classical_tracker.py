@@ -29,8 +29,9 @@ what came in (the arm and hand): the object is judged against that one, so a whi
 Confidence is the mean colour posterior inside the mask times the visible fraction of the first-frame area.
 Frames are scaled by one exposure gain fixed at the first frame, so dim scenes keep the contrast these tests need.
 Told where the robot is seen, the tracker never takes those pixels for the object at rest or re-detects it there,
-may re-detect a moving object (carried in the hand), and leaves them out of its answer (the track keeps its whole
-estimate, the part behind the fingers included).
+may re-detect a moving object (carried in the hand) — down to the sliver of it that shows beside the fingers,
+which GrabCut would wipe out — and leaves them out of its answer (the track keeps its whole estimate, the part
+behind the fingers included).
 """
 
 from __future__ import annotations
@@ -82,6 +83,9 @@ class TrackerTuning:
     moved_away_fraction: float = 0.05  # a hidden object at rest is re-found elsewhere only this much of it at once
     held_outline: float = 0.6  # under a changing light, a lost object whose outline correlates this well with...
     # ...its rest frame's is still where it rested
+    hand_contact_px: int = 3  # a region of the object's colours this near the robot's pixels, and holding...
+    sliver_fraction: float = 0.25  # ...at most this of the first-frame area, is what shows of it in the hand...
+    sliver_posterior: float = 0.75  # ...when its colours are surely the object's (a shared colour is scenery)
     arrivals_confidence: float = 0.4  # frames less sure than this teach the arrivals model nothing
     exposure_white: float = 235.0  # frames are scaled so that the first frame's brightest part reaches this...
     max_gain: float = 6.0  # ...by at most this factor
@@ -421,7 +425,8 @@ class ClassicalTrack:
         centre = self.centre + self.velocity
         margin = t.search_scale * float(self.extent.max()) + t.search_growth_px * self.unseen
         x1, y1, x2, y2 = self._around(centre, margin)
-        posterior = self.model.posterior(colour_bins(image[y1:y2, x1:x2]), against_arrivals=self.steady_light)
+        bins = colour_bins(image[y1:y2, x1:x2])
+        posterior = self.model.posterior(bins, against_arrivals=self.steady_light)
         smooth = cv2.blur(posterior, (5, 5))
         likely = (smooth > t.found_posterior) & ~scenery[y1:y2, x1:x2]  # what did not change since rest is not it
         if steady is not None:
@@ -441,7 +446,23 @@ class ClassicalTrack:
             return None
         seed = np.zeros((self.size[1], self.size[0]), dtype=bool)
         seed[y1:y2, x1:x2] = labels == 1 + int(np.argmax(score))
-        return self._recut(image, seed, band, sure_background=scenery)
+        found = self._recut(image, seed, band, sure_background=scenery)
+        if found is None and self._robot is not None and self.steady_light and not self.resting:
+            # GrabCut wipes out a sliver — what shows of a lifted object beside the fingers — whose outline costs
+            # more than its few pixels' colours gain; a region of the object's colours touching the hand is the
+            # answer then (one away from it is more likely scenery of a shared colour). Only for an object seen
+            # moving: one hidden at rest under the hand is there, not beside it; and not under a changing light,
+            # whose colours say too little (an object lost there is better held where it rested).
+            touching = cv2.dilate(self._robot[y1:y2, x1:x2].astype(np.uint8), disk(t.hand_contact_px)) > 0
+            touched = np.unique(labels[touching & (labels > 0)])
+            score[np.setdiff1d(np.arange(len(score)), touched - 1)] = 0
+            score[area > t.sliver_fraction * self.reference_area] = 0  # GrabCut's refusal of more means something
+            if score.max() > 0:
+                region = labels == 1 + int(np.argmax(score))
+                if float(posterior[region].mean()) >= t.sliver_posterior:
+                    seed[y1:y2, x1:x2] = region
+                    found = seed, (x1, y1, x2, y2), bins, posterior
+        return found
 
 
 def _same(image: np.ndarray, before: np.ndarray, level: int, relative: float = 0.0, least: int = 0) -> np.ndarray:

@@ -136,3 +136,20 @@ def test_under_the_disco_light_an_object_lost_while_the_arm_passes_is_held_where
     perception = service.build_core(service.Settings())
     row = track_episode(perception, episode, robot_masks=True)
     assert row["track_iou"] > 0.6, row["ious"]
+
+
+def test_what_shows_of_a_lifted_object_beside_the_fingers_stays_tracked():
+    """A recorded held-out episode (seed 4, zigzag pad): the white-and-green cup, pushed and then lifted, shows
+    as a 50–200 px wedge beside the fingers; GrabCut wiped the wedge out (its outline costs more than its few
+    pixels gain) and the track stayed empty for the 43 frames to the end (IoU 0.37). The region of the cup's
+    colours touching the hand is the answer then."""
+    from services.perception import service
+    from services.perception.evaluation import record_episode, track_episode
+    from sim_robot.splits import generate
+
+    scene = generate("unseen-backgrounds", 12, 4)[3]
+    episode = record_episode(scene, 4 + 3, disturb=True)
+    perception = service.build_core(service.Settings())
+    row = track_episode(perception, episode, robot_masks=True)
+    assert row["track_iou"] > 0.55, row["ious"]
+    assert row["ious"][-20:].count(0.0) == 0, row["ious"]
