@@ -15,6 +15,8 @@ import time
 
 import numpy as np
 
+from dexgrasp_client.errors import FailedPrecondition
+
 from services.planner import evaluation
 from services.planner.core import Planner
 from services.planner.embedded_backend import EmbeddedBackend
@@ -69,7 +71,10 @@ def main() -> int:
             for name, fn in fns.items():
                 for _ in range(args.repeats):
                     start = time.perf_counter()
-                    fn()
+                    try:
+                        fn()
+                    except FailedPrecondition:  # a prompt for a colour the scene lacks is refused: an answer too
+                        pass
                     store[name].append((time.perf_counter() - start) * 1e3)
         if args.grpc:
             client.close()

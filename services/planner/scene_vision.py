@@ -39,6 +39,13 @@ NAMED_COLOURS: dict[str, tuple[int, int, int]] = {
 COLOUR_DISTANCE_SCALE = 30.0
 LAB_DISTANCE_WEIGHT = 0.5
 TABLE_WHITE_LIGHTNESS = 240.0  # CIELAB L (8-bit) of the white-balanced table's white (RGB 235)
+# An object of two distinct colours, each at least this share of it (a striped can, a stacking toy)...
+TWO_COLOUR_SHARE = 0.25
+# ...is named by either, each colour costing this much more than a whole object of it (Lab-like units), so an
+# object wholly of the named colour still wins. The share and cost chosen on seeds 0-1 of the three unseen
+# 30-scene sets (grounding +0 to +4.4 points each; 0 and 12 cost gained less, a share of 0.15 lost under the
+# lightings), checked on seed 2 (docs/planner.md).
+SECOND_COLOUR_COST = 6.0
 
 # Shape classes a silhouette can tell apart, each with the everyday things that usually look like it; the
 # language side compares a prompt's noun with these words by sentence embedding.
@@ -211,13 +218,11 @@ class SceneVision:
                 parts += _split_by_shape(piece, MIN_AREA_FRACTION * small_area)
         for part in parts:
             inner = cv2.erode(part.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
-            pixels = balanced[inner if inner.sum() >= 8 else part]
-            light = pixels.max(axis=1)
-            rgb = np.median(pixels[light >= np.percentile(light, 60)], axis=0)
-            # The name's vote decides; the lit colour's Lab distance to each reference keeps near misses near
-            # (a can named brown is still closer to "yellow" than to "green").
-            dists = (COLOUR_DISTANCE_SCALE * (1.0 - colour_scores(pixels, TABLE_WHITE_LIGHTNESS))
-                     + LAB_DISTANCE_WEIGHT * colour_distances(rgb))
+            rgb, dists = _named_colour(balanced[inner if inner.sum() >= 8 else part])
+            # A pattern's colours vote together, and the one a person names (the base of a red-striped bottle)
+            # may lose to the other: each of two distinct colours names the object too.
+            for cluster in _two_colours(part, balanced):
+                dists = np.minimum(dists, _named_colour(balanced[cluster])[1] + SECOND_COLOUR_COST)
             full = cv2.resize(part.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
             ys, xs = np.nonzero(full)
             box = np.array([xs.min(), ys.min(), xs.max() + 1, ys.max() + 1], dtype=np.float64)
@@ -239,23 +244,48 @@ SPLIT_MIN_SHARE = 0.15  # each cluster's share of the region for a split
 SPLIT_COHERENCE = 0.7  # share of a cluster in its largest piece: below it the two colours are a pattern
 
 
-def _split_by_colour(part: np.ndarray, rgb: np.ndarray, min_area: float) -> list[np.ndarray]:
-    """One region as one or more objects: objects that touch in the image but differ in colour are separated
-    by 2-means on chromaticity (r, g over r+g+b, so a face in shade is the same colour as one in light) with a
-    little lightness (white beside black); a pattern, whose colours interleave in many pieces, stays one
-    object; pieces too small to be an object go back to their largest neighbour."""
+def _named_colour(pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lit RGB, distance to each colour name) of white-balanced pixels N×3. The name's vote decides; the lit
+    colour's Lab distance to each reference keeps near misses near (a can named brown is still closer to
+    "yellow" than to "green")."""
+    light = pixels.max(axis=1)
+    rgb = np.median(pixels[light >= np.percentile(light, 60)], axis=0)
+    return rgb, (COLOUR_DISTANCE_SCALE * (1.0 - colour_scores(pixels, TABLE_WHITE_LIGHTNESS))
+                 + LAB_DISTANCE_WEIGHT * colour_distances(rgb))
+
+
+def _colour_clusters(part: np.ndarray, rgb: np.ndarray, min_share: float) -> np.ndarray | None:
+    """The region's pixels in two colour clusters (int image: 0, 1 inside, -1 outside) by 2-means on
+    chromaticity (r, g over r+g+b, so a face in shade is the same colour as one in light) with a little
+    lightness (white beside black); None when the two are too alike or one holds less than `min_share`."""
     pixels = rgb[part].astype(np.float32)
-    if len(pixels) < 2 * min_area:
-        return [part]
     total = pixels.sum(axis=1, keepdims=True) + 1.0
     feats = np.concatenate([100.0 * pixels[:, :2] / total, 0.08 * pixels.max(axis=1, keepdims=True)], axis=1)
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 0.5)
     _, assign, centres = cv2.kmeans(feats, 2, None, criteria, 2, cv2.KMEANS_PP_CENTERS)
     share = np.bincount(assign.ravel(), minlength=2) / len(assign)
-    if np.linalg.norm(centres[0] - centres[1]) < SPLIT_SEPARATION or share.min() < SPLIT_MIN_SHARE:
-        return [part]
+    if np.linalg.norm(centres[0] - centres[1]) < SPLIT_SEPARATION or share.min() < min_share:
+        return None
     cluster = np.full(part.shape, -1, dtype=np.int32)
     cluster[part] = assign.ravel()
+    return cluster
+
+
+def _two_colours(part: np.ndarray, rgb: np.ndarray) -> list[np.ndarray]:
+    """The two colours' pixels of an object of two distinct colours; [] for one of a single colour."""
+    cluster = _colour_clusters(part, rgb, TWO_COLOUR_SHARE)
+    return [] if cluster is None else [cluster == 0, cluster == 1]
+
+
+def _split_by_colour(part: np.ndarray, rgb: np.ndarray, min_area: float) -> list[np.ndarray]:
+    """One region as one or more objects: objects that touch in the image but differ in colour are separated
+    by their colour clusters (`_colour_clusters`); a pattern, whose colours interleave in many pieces, stays one
+    object; pieces too small to be an object go back to their largest neighbour."""
+    if np.count_nonzero(part) < 2 * min_area:
+        return [part]
+    cluster = _colour_clusters(part, rgb, SPLIT_MIN_SHARE)
+    if cluster is None:
+        return [part]
     pieces = []
     for k in (0, 1):
         n, lbl, st, _ = cv2.connectedComponentsWithStats((cluster == k).astype(np.uint8), connectivity=8)

@@ -248,3 +248,22 @@ def test_without_an_empty_table_picture_the_floor_and_the_hand_at_the_workspace_
     seen = SceneVision(DEFAULT_WORKSPACE).objects(image)
     assert [o.colour for o in seen] == ["red"]
     np.testing.assert_allclose(seen[0].box, [300, 220, 350, 270], atol=4)
+
+
+def test_an_object_of_two_colours_is_named_by_either():
+    """A striped can's colours vote together and the one a person names may lose ("the red striped can" read
+    as blue); an object of two distinct colours is either colour, a plain one only its own."""
+    from services.planner.language import has_colour
+    from services.planner.scene_vision import SceneVision
+
+    image = np.full((480, 640, 3), 235, np.uint8)
+    for y in range(200, 280, 16):  # red and blue stripes, 8 px each
+        image[y:y + 8, 280:340] = (200, 30, 30)
+        image[y + 8:y + 16, 280:340] = (30, 60, 220)
+    image[210:270, 420:470] = (30, 60, 220)  # a plain blue block
+    empty = np.full_like(image, 235)
+    seen = SceneVision(DEFAULT_WORKSPACE, background=empty).objects(image)
+    assert len(seen) == 2, [o.phrase() for o in seen]
+    plain, striped = seen  # right to left
+    assert has_colour(striped, "red") and has_colour(striped, "blue")
+    assert has_colour(plain, "blue") and not has_colour(plain, "red")
