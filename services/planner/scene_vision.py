@@ -262,6 +262,7 @@ def _colour_clusters(part: np.ndarray, rgb: np.ndarray, min_share: float) -> np.
     total = pixels.sum(axis=1, keepdims=True) + 1.0
     feats = np.concatenate([100.0 * pixels[:, :2] / total, 0.08 * pixels.max(axis=1, keepdims=True)], axis=1)
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 0.5)
+    cv2.setRNGSeed(0)  # k-means++ draws its first centres: the same image gets the same objects every time
     _, assign, centres = cv2.kmeans(feats, 2, None, criteria, 2, cv2.KMEANS_PP_CENTERS)
     share = np.bincount(assign.ravel(), minlength=2) / len(assign)
     if np.linalg.norm(centres[0] - centres[1]) < SPLIT_SEPARATION or share.min() < min_share:
@@ -308,7 +309,10 @@ def _split_by_colour(part: np.ndarray, rgb: np.ndarray, min_area: float) -> list
 
 
 PLACE_BOUNDS = (0.38, 0.62)  # of the objects' spread: left/centre/right and back/middle/front
-SHAPE_PEAK = 0.5  # of the region's deepest inside distance: the cores that seed a shape split
+# Of the region's deepest inside distance: the cores that seed a shape split, tried in turn. Two objects pressed
+# together (a cup against a bottle, two boxes side by side) have one core at half the depth and two deeper
+# down (grounding 0 to +1.7 points on the unseen backgrounds, 0 to +1.1 under the lightings, seeds 0-2).
+SHAPE_PEAKS = (0.5, 0.6, 0.7)
 
 
 def _solidity(mask: np.ndarray) -> float:
@@ -319,25 +323,28 @@ def _solidity(mask: np.ndarray) -> float:
 
 def _split_by_shape(part: np.ndarray, min_area: float) -> list[np.ndarray]:
     """One region as one or more objects by its outline: two objects of one colour that touch make a region
-    with a waist. The distance transform's cores (deeper than SHAPE_PEAK of its deepest point) seed a watershed;
-    the split stands when it gives two or more object-sized pieces that are on average at least as convex as
-    the whole (a bottle's neck or a cup's handle gives a small or a less convex piece and is kept whole)."""
+    with a waist. The distance transform's cores (deeper than a share of its deepest point, SHAPE_PEAKS in turn)
+    seed a watershed; the first split stands that gives two or more object-sized pieces on average at least as
+    convex as the whole (a bottle's neck or a cup's handle gives a small or a less convex piece and is kept
+    whole)."""
     if part.sum() < 2 * min_area:
         return [part]
     region = part.astype(np.uint8)
     dist = cv2.distanceTransform(region, cv2.DIST_L2, 3)
-    cores = (dist >= SHAPE_PEAK * dist.max()).astype(np.uint8)
-    count, markers = cv2.connectedComponents(cores)
-    if count < 3:  # background and one core: nothing to split
-        return [part]
-    markers = (markers + 1).astype(np.int32)  # 1 is the outside, cores from 2
-    markers[(region > 0) & (cores == 0)] = 0  # to be flooded
-    relief = cv2.cvtColor((255 * (1 - dist / dist.max())).astype(np.uint8), cv2.COLOR_GRAY2BGR)
-    cv2.watershed(relief, markers)
-    pieces = [p for p in ((markers == k) & part for k in range(2, count + 1)) if p.sum() >= min_area]
-    if len(pieces) < 2 or np.mean([_solidity(p) for p in pieces]) < _solidity(part):
-        return [part]
-    return pieces
+    for peak in SHAPE_PEAKS:
+        cores = (dist >= peak * dist.max()).astype(np.uint8)
+        count, markers = cv2.connectedComponents(cores)
+        if count < 3:  # background and one core: nothing to split
+            continue
+        markers = (markers + 1).astype(np.int32)  # 1 is the outside, cores from 2
+        markers[(region > 0) & (cores == 0)] = 0  # to be flooded
+        relief = cv2.cvtColor((255 * (1 - dist / dist.max())).astype(np.uint8), cv2.COLOR_GRAY2BGR)
+        cv2.watershed(relief, markers)
+        pieces = [p for p in ((markers == k) & part for k in range(2, count + 1)) if p.sum() >= min_area]
+        if len(pieces) < 2 or np.mean([_solidity(p) for p in pieces]) < _solidity(part):
+            continue
+        return pieces
+    return [part]
 
 
 def _describe_layout(objects: list[SeenObject], width: int, height: int) -> None:

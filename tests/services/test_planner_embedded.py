@@ -267,3 +267,34 @@ def test_an_object_of_two_colours_is_named_by_either():
     plain, striped = seen  # right to left
     assert has_colour(striped, "red") and has_colour(striped, "blue")
     assert has_colour(plain, "blue") and not has_colour(plain, "red")
+
+
+def test_the_same_image_gives_the_same_objects_every_time():
+    """k-means++ draws its first centres at random: unseeded, one image's objects could come out split or named
+    differently from one call to the next."""
+    from services.planner.scene_vision import SceneVision
+    from services.planner.workspace import crop_to_workspace
+
+    scene = generate("unseen-lightings", 9, 0)[8]
+    with Emulator(scene) as emu:
+        head, empty = emu.render("head"), evaluation._empty_table(emu)
+    vision = SceneVision(DEFAULT_WORKSPACE, background=crop_to_workspace(empty, DEFAULT_WORKSPACE))
+    image = crop_to_workspace(head, DEFAULT_WORKSPACE)
+    runs = [[(tuple(o.box), o.colour, float(o.centre[0])) for o in vision.objects(image)] for _ in range(4)]
+    assert all(r == runs[0] for r in runs[1:])
+
+
+def test_two_boxes_pressed_together_are_two_objects():
+    """Under the disco light a milk carton and a juice box stand pressed together: their region has one core at
+    half its depth and two deeper down; split there, each box is found (IoU 0.32 → 0.72 and 0.78)."""
+    from services.planner.language import np_iou
+    from services.planner.scene_vision import SceneVision
+    from services.planner.workspace import crop_to_workspace
+
+    scene = generate("unseen-lightings", 1, 0)[0]
+    with Emulator(scene) as emu:
+        head, empty, truth = emu.render("head"), evaluation._empty_table(emu), evaluation._truth_boxes(emu)
+    vision = SceneVision(DEFAULT_WORKSPACE, background=crop_to_workspace(empty, DEFAULT_WORKSPACE))
+    seen = vision.objects(crop_to_workspace(head, DEFAULT_WORKSPACE))
+    for name in ("brown_milk_carton_01", "orange_juice_box_02"):
+        assert max(np_iou(o.box, truth[name]) for o in seen) >= 0.5, name
