@@ -43,8 +43,8 @@ TABLE_WHITE_LIGHTNESS = 240.0  # CIELAB L (8-bit) of the white-balanced table's 
 TWO_COLOUR_SHARE = 0.25
 # ...is named by either, each colour costing this much more than a whole object of it (Lab-like units), so an
 # object wholly of the named colour still wins. The share and cost chosen on seeds 0-1 of the three unseen
-# 30-scene sets (grounding +0 to +4.4 points each; 0 and 12 cost gained less, a share of 0.15 lost under the
-# lightings), checked on seed 2 (docs/planner.md).
+# 30-scene sets (grounding on the covers +3.8 / +3.4 points, under the lightings +2.7 / +1.7, white table +0.6 /
+# 0; a cost of 0 or 12 gained less, a share of 0.15 lost under the lightings), checked on seed 2 (docs/planner.md).
 SECOND_COLOUR_COST = 6.0
 
 # Shape classes a silhouette can tell apart, each with the everyday things that usually look like it; the
@@ -331,6 +331,7 @@ def _split_by_shape(part: np.ndarray, min_area: float) -> list[np.ndarray]:
         return [part]
     region = part.astype(np.uint8)
     dist = cv2.distanceTransform(region, cv2.DIST_L2, 3)
+    relief = cv2.cvtColor((255 * (1 - dist / dist.max())).astype(np.uint8), cv2.COLOR_GRAY2BGR)
     for peak in SHAPE_PEAKS:
         cores = (dist >= peak * dist.max()).astype(np.uint8)
         count, markers = cv2.connectedComponents(cores)
@@ -338,7 +339,6 @@ def _split_by_shape(part: np.ndarray, min_area: float) -> list[np.ndarray]:
             continue
         markers = (markers + 1).astype(np.int32)  # 1 is the outside, cores from 2
         markers[(region > 0) & (cores == 0)] = 0  # to be flooded
-        relief = cv2.cvtColor((255 * (1 - dist / dist.max())).astype(np.uint8), cv2.COLOR_GRAY2BGR)
         cv2.watershed(relief, markers)
         pieces = [p for p in ((markers == k) & part for k in range(2, count + 1)) if p.sum() >= min_area]
         if len(pieces) < 2 or np.mean([_solidity(p) for p in pieces]) < _solidity(part):
