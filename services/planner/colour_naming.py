@@ -20,6 +20,7 @@ ACHROMATIC = ("white", "grey", "black")
 
 # OpenCV's 8-bit CIELAB: L 0–255, a and b offset by 128; hue in degrees of atan2(b, a).
 ACHROMATIC_CHROMA = 16.0  # below it a pixel has no hue worth naming
+HUELESS_LIGHT = 40.0  # below this lightness a pixel's hue is noise (a black box's lit face read pink)
 MIN_CHROMATIC_SHARE = 0.3  # of the lit pixels: with fewer chromatic ones the object is white, grey or black
 LIT_SHARE = 0.6  # the brightest share of an object's pixels that votes (shaded sides read darker)
 WHITE_RELATIVE = 0.95  # lit lightness against the table's white: above it white, below BLACK_RELATIVE black
@@ -81,7 +82,7 @@ def colour_scores(rgb: np.ndarray, table_light: float = 240.0) -> np.ndarray:
     bright = pixels.max(axis=1)
     lit = pixels[bright >= np.percentile(bright, 100 * (1 - LIT_SHARE))]
     light, chroma, hue = _lab(lit)
-    chromatic = chroma >= ACHROMATIC_CHROMA
+    chromatic = (chroma >= ACHROMATIC_CHROMA) & (light >= HUELESS_LIGHT)
     if chromatic.mean() < MIN_CHROMATIC_SHARE:
         relative = float(np.percentile(light, 75)) / max(table_light, 1.0)
         name = "white" if relative > WHITE_RELATIVE else "black" if relative < BLACK_RELATIVE else "grey"

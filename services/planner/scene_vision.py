@@ -25,6 +25,8 @@ MEDIAN_KERNEL = 61  # [px at half size] wider than any object, so the median is 
 DIFF_THRESHOLD = 22.0  # Lab distance from the table that marks an object pixel
 WEAK_DIFF_THRESHOLD = 8.0  # ... and, with a picture of the empty table, a brighter one that touches one
 MIN_AREA_FRACTION = 0.0008  # of the image: smaller regions are noise or specks
+OUTLINE_APART = 4  # [px at half size] ...and this far from every other detection: nearer, it is part of one
+OUTLINE_SHARE = 0.1  # of a faint region held by a thin outline: below it the brightening is light, not an object
 MAX_AREA_FRACTION = 0.2  # of the image: larger regions are the arm or a lighting change, not an object
 
 # Reference colours for naming, sRGB 0–255: the median lit-face colour the detector measured, after white
@@ -175,8 +177,8 @@ class SceneVision:
         # Relative to the table's lightness, so a dark room's faint objects count as much as a bright room's.
         light = np.maximum(lab_tab[..., :1], 40.0) / 160.0
         dist = np.sqrt((diff ** 2).sum(axis=2)) / light[..., 0]
-        fg = (dist > DIFF_THRESHOLD) & region
-        fg = cv2.morphologyEx(fg.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+        strong = ((dist > DIFF_THRESHOLD) & region).astype(np.uint8)
+        fg = cv2.morphologyEx(strong, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
         if self.table.background is not None:
             # Against a picture of the same table the table's own pixels differ by almost nothing, so faint
             # brightenings that touch an object are the object too: a white lid on a white table. (Faint
@@ -185,11 +187,30 @@ class SceneVision:
             weak = cv2.morphologyEx(faint.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
             _, labels = cv2.connectedComponents(weak | fg, connectivity=8)
             touching = np.unique(labels[fg > 0])
-            fg = np.isin(labels, touching[touching > 0]).astype(np.uint8)
+            kept = np.isin(labels, touching[touching > 0])
+            fg = (kept | self._outlined(weak, strong & ~fg, kept)).astype(np.uint8)
         # A small closing: a 5×5 one bridged the gap between neighbouring objects (detection 90 → 93% on seed-7
         # unseen-object scenes with 3×3).
         fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8)).astype(bool)
         return fg, table, region
+
+    @staticmethod
+    def _outlined(weak: np.ndarray, thin: np.ndarray, kept: np.ndarray) -> np.ndarray:
+        """A white object on the white table: faint brightenings held by an outline of strong but thin
+        differences (its shaded edge, which the opening removes), apart from every object already found — so
+        it cannot join two neighbours."""
+        count, labels, stats, _ = cv2.connectedComponentsWithStats(weak | thin, connectivity=8)
+        if count <= 1:
+            return np.zeros(weak.shape, dtype=bool)
+        outline = np.bincount(labels[thin > 0], minlength=count)
+        near = cv2.dilate(kept.astype(np.uint8), np.ones((2 * OUTLINE_APART + 1,) * 2, np.uint8)) > 0
+        apart = np.bincount(labels[near], minlength=count) == 0
+        body = np.bincount(labels[weak > 0], minlength=count)
+        area = stats[:, cv2.CC_STAT_AREA]
+        good = (apart & (outline >= OUTLINE_SHARE * area) & (body >= MIN_AREA_FRACTION * weak.size)
+                & (np.minimum(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) >= 2 * OUTLINE_APART))
+        good[0] = False
+        return good[labels]
 
     def objects(self, image: np.ndarray) -> list[SeenObject]:
         """The objects on the table, right to left (image x descending)."""
@@ -242,6 +263,11 @@ class SceneVision:
 SPLIT_SEPARATION = 12.0  # chromaticity distance (×100) between two colour clusters that makes two objects
 SPLIT_MIN_SHARE = 0.15  # each cluster's share of the region for a split
 SPLIT_COHERENCE = 0.7  # share of a cluster in its largest piece: below it the two colours are a pattern
+# Two objects that touch make a less convex region than each alone; two faces of one box lit by different
+# coloured spots (disco), or a two-tone object, split into pieces no more convex than the whole. A colour split
+# must raise the mean solidity by this much (grounding +1.1 to +6.4 points on all nine sets of seeds 0-2; 0, 0.02
+# and 0.1 gained less on seeds 0-1).
+SPLIT_CONVEXITY_GAIN = 0.05
 
 
 def _named_colour(pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -305,7 +331,10 @@ def _split_by_colour(part: np.ndarray, rgb: np.ndarray, min_area: float) -> list
         target = max(touching or big, key=lambda b: b.sum())
         target |= p
     opened = [cv2.morphologyEx(b.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool) for b in big]
-    return [b for b in opened if b.sum() >= min_area]
+    opened = [b for b in opened if b.sum() >= min_area]
+    if len(opened) < 2 or np.mean([_solidity(b) for b in opened]) < _solidity(part) + SPLIT_CONVEXITY_GAIN:
+        return [part]
+    return opened
 
 
 PLACE_BOUNDS = (0.38, 0.62)  # of the objects' spread: left/centre/right and back/middle/front

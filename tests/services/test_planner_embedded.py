@@ -121,6 +121,7 @@ def test_verification_tells_a_held_object_from_a_dropped_one(make_planner):
     ((200, 30, 25), "red"), ((30, 140, 50), "green"), ((40, 70, 200), "blue"), ((240, 210, 40), "yellow"),
     ((245, 140, 20), "orange"), ((120, 40, 170), "purple"), ((245, 160, 200), "pink"), ((240, 240, 240), "white"),
     ((20, 20, 20), "black"), ((110, 70, 30), "brown"), ((150, 150, 150), "grey"),
+    ((15, 5, 35), "black"),  # a black box's lit face, tinted navy: its hue is noise (it was named pink)
 ])  # fmt: skip
 def test_colour_names_from_pixels(rgb, name):
     from services.planner.colour_naming import COLOUR_NAMES, colour_scores
@@ -298,3 +299,31 @@ def test_two_boxes_pressed_together_are_two_objects():
     seen = vision.objects(crop_to_workspace(head, DEFAULT_WORKSPACE))
     for name in ("brown_milk_carton_01", "orange_juice_box_02"):
         assert max(np_iou(o.box, truth[name]) for o in seen) >= 0.5, name
+
+
+def test_a_white_object_on_the_white_table_is_found_by_its_outline(make_planner):
+    """A white capsule lying on the white table differs from the empty table only by a faint brightening and a
+    thin shaded edge, which the opening removes: nothing was found there (the instruction took another object)."""
+    from services.planner.language import np_iou
+
+    scene = generate("unseen-objects", 21, 0)[20]
+    with Emulator(scene) as emu:
+        head, empty, truth = emu.render("head"), evaluation._empty_table(emu), evaluation._truth_boxes(emu)
+    found = make_planner(empty).ground("Grasp the white capsule toy.", head)
+    assert np_iou(found.box, truth["white_capsule_toy_01"]) >= 0.5
+
+
+def test_a_box_whose_faces_the_disco_light_colours_differently_stays_one_object():
+    """Coloured spots light a milk carton's top and front differently: two colour clusters, each a coherent
+    piece, were taken for two objects (IoU 0.40 and 0.56 with the carton); the pieces are no more convex than the box."""
+    from services.planner.language import np_iou
+    from services.planner.scene_vision import SceneVision
+    from services.planner.workspace import crop_to_workspace
+
+    scene = generate("unseen-lightings", 25, 0)[24]
+    with Emulator(scene) as emu:
+        head, empty, truth = emu.render("head"), evaluation._empty_table(emu), evaluation._truth_boxes(emu)
+    vision = SceneVision(DEFAULT_WORKSPACE, background=crop_to_workspace(empty, DEFAULT_WORKSPACE))
+    seen = vision.objects(crop_to_workspace(head, DEFAULT_WORKSPACE))
+    overlapping = [np_iou(o.box, truth["black_milk_carton_02"]) for o in seen]
+    assert sorted(v for v in overlapping if v > 0) == [max(overlapping)] and max(overlapping) >= 0.9
