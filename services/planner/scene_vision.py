@@ -199,14 +199,20 @@ class SceneVision:
         """A white object on the white table: faint brightenings held by an outline of strong but thin
         differences (its shaded edge, which the opening removes), apart from every object already found — so
         it cannot join two neighbours."""
-        count, labels, stats, _ = cv2.connectedComponentsWithStats(weak | thin, connectivity=8)
+        # The opening that removed the edge also pulled the faint body back from it: a 2-px gap is bridged.
+        pixels = weak | thin
+        joined = cv2.morphologyEx(pixels, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+        count, labels, stats, _ = cv2.connectedComponentsWithStats(joined, connectivity=8)
         if count <= 1:
             return np.zeros(weak.shape, dtype=bool)
         outline = np.bincount(labels[thin > 0], minlength=count)
-        near = cv2.dilate(kept.astype(np.uint8), np.ones((2 * OUTLINE_APART + 1,) * 2, np.uint8)) > 0
+        _, found, found_stats, _ = cv2.connectedComponentsWithStats(kept.astype(np.uint8), connectivity=8)
+        objects = found_stats[:, cv2.CC_STAT_AREA] >= MIN_AREA_FRACTION * weak.size  # a speck of an edge is none
+        objects[0] = False
+        near = cv2.dilate(objects[found].astype(np.uint8), np.ones((2 * OUTLINE_APART + 1,) * 2, np.uint8)) > 0
         apart = np.bincount(labels[near], minlength=count) == 0
         body = np.bincount(labels[weak > 0], minlength=count)
-        area = stats[:, cv2.CC_STAT_AREA]
+        area = np.bincount(labels[pixels > 0], minlength=count)
         good = (apart & (outline >= OUTLINE_SHARE * area) & (body >= MIN_AREA_FRACTION * weak.size)
                 & (np.minimum(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) >= 2 * OUTLINE_APART))
         good[0] = False

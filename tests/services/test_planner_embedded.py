@@ -301,12 +301,13 @@ def test_two_boxes_pressed_together_are_two_objects():
         assert max(np_iou(o.box, truth[name]) for o in seen) >= 0.5, name
 
 
-def test_a_white_object_on_the_white_table_is_found_by_its_outline(make_planner):
-    """A white capsule lying on the white table differs from the empty table only by a faint brightening and a
-    thin shaded edge, which the opening removes: nothing was found there (the instruction took another object)."""
+@pytest.mark.parametrize("seed, index", [(0, 20), (1, 6)])  # lying; standing, its body apart from its edge
+def test_a_white_object_on_the_white_table_is_found_by_its_outline(make_planner, seed, index):
+    """A white capsule on the white table differs from the empty table only by a faint brightening and a thin
+    shaded edge, which the opening removes: nothing was found there (the instruction took another object)."""
     from services.planner.language import np_iou
 
-    scene = generate("unseen-objects", 21, 0)[20]
+    scene = generate("unseen-objects", index + 1, seed)[index]
     with Emulator(scene) as emu:
         head, empty, truth = emu.render("head"), evaluation._empty_table(emu), evaluation._truth_boxes(emu)
     found = make_planner(empty).ground("Grasp the white capsule toy.", head)
