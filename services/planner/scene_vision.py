@@ -25,8 +25,8 @@ MEDIAN_KERNEL = 61  # [px at half size] wider than any object, so the median is 
 DIFF_THRESHOLD = 22.0  # Lab distance from the table that marks an object pixel
 WEAK_DIFF_THRESHOLD = 8.0  # ... and, with a picture of the empty table, a brighter one that touches one
 MIN_AREA_FRACTION = 0.0008  # of the image: smaller regions are noise or specks
-OUTLINE_APART = 4  # [px at half size] ...and this far from every other detection: nearer, it is part of one
 OUTLINE_SHARE = 0.1  # of a faint region held by a thin outline: below it the brightening is light, not an object
+OUTLINE_APART = 4  # [px at half size] ...and it lies this far from every other detection: nearer, it is part of one
 MAX_AREA_FRACTION = 0.2  # of the image: larger regions are the arm or a lighting change, not an object
 
 # Reference colours for naming, sRGB 0–255: the median lit-face colour the detector measured, after white
@@ -271,8 +271,8 @@ SPLIT_MIN_SHARE = 0.15  # each cluster's share of the region for a split
 SPLIT_COHERENCE = 0.7  # share of a cluster in its largest piece: below it the two colours are a pattern
 # Two objects that touch make a less convex region than each alone; two faces of one box lit by different
 # coloured spots (disco), or a two-tone object, split into pieces no more convex than the whole. A colour split
-# must raise the mean solidity by this much (grounding +1.1 to +6.4 points on all nine sets of seeds 0-2; 0, 0.02
-# and 0.1 gained less on seeds 0-1).
+# must raise the mean solidity by this much (grounding 0 to +5.4 points on the nine sets of seeds 0-2, disco
+# most; 0, 0.02 and 0.1 gained less on seeds 0-1).
 SPLIT_CONVEXITY_GAIN = 0.05
 
 
