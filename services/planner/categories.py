@@ -25,8 +25,14 @@ MODEL_PATH = Path(__file__).with_name("data") / "categories.json"
 # the deepest notch) tell a bottle's neck, a cup's handle and a ball's outline: on the same detections they
 # added 2-3 points zero-shot (unseen objects 53 → 55%, unseen lightings 41 → 44%); with this round's detector,
 # 57% and 46% (docs/planner.md).
+# The outline's corners (a polygon fitted within 2 % of the perimeter), the share of it on long straight edges and
+# two Hu moments tell a box's straight-sided outline from a cylinder's and a ball's: zero-shot accuracy on the
+# unseen objects' detections 59 → 65 %, boxes found 34 → 66 % (at p ≥ 0.4), balls 68 → 85 % (docs/planner.md).
 FEATURE_NAMES = ("aspect", "fill", "circularity", "solidity", "height_over_width", "log_area", "y", "x",
-                 "top_width", "bottom_width", "width_spread", "ellipse_overlap", "notch_depth")  # fmt: skip
+                 "top_width", "bottom_width", "width_spread", "ellipse_overlap", "notch_depth",
+                 "corners", "straight_share", "hu2", "hu3")  # fmt: skip
+CORNER_TOLERANCE = 0.02  # of the perimeter: the fitted polygon's largest distance from the outline
+STRAIGHT_EDGE = 0.3  # an edge of the fitted polygon counts as straight when longer than this × √area
 
 
 def region_features(mask: np.ndarray, image_size: tuple[int, int]) -> np.ndarray:
@@ -58,6 +64,10 @@ def region_features(mask: np.ndarray, image_size: tuple[int, int]) -> np.ndarray
             defects = None
         if defects is not None and len(defects):
             notch = float(np.asarray(defects).reshape(-1, 4)[:, 3].max()) / 256.0 / np.sqrt(area)
+    polygon = cv2.approxPolyDP(contour, CORNER_TOLERANCE * perimeter, True).reshape(-1, 2).astype(np.float64)
+    edges = np.linalg.norm(np.roll(polygon, -1, axis=0) - polygon, axis=1)
+    hu = cv2.HuMoments(cv2.moments(m)).ravel()
+    hu = -np.sign(hu) * np.log10(np.abs(hu) + 1e-12)  # the moments span decades: compare their magnitudes
     return np.array([
         long_side / short_side,
         area / max(rw * rh, 1.0),
@@ -72,6 +82,10 @@ def region_features(mask: np.ndarray, image_size: tuple[int, int]) -> np.ndarray
         rows.std() / widest,
         overlap,
         notch,
+        len(polygon),
+        edges[edges > STRAIGHT_EDGE * np.sqrt(area)].sum() / max(perimeter, 1.0),
+        hu[1],
+        hu[2],
     ], dtype=np.float64)  # fmt: skip
 
 

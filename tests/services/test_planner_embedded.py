@@ -328,3 +328,31 @@ def test_a_box_whose_faces_the_disco_light_colours_differently_stays_one_object(
     seen = vision.objects(crop_to_workspace(head, DEFAULT_WORKSPACE))
     overlapping = [np_iou(o.box, truth["black_milk_carton_02"]) for o in seen]
     assert sorted(v for v in overlapping if v > 0) == [max(overlapping)] and max(overlapping) >= 0.9
+
+
+def test_straight_edges_and_corners_tell_boxes_and_balls_apart():
+    """Zero-shot, from silhouettes: unseen boxes were taken for toys and jars, unseen balls for fruit, until the
+    outline's corners, its straight edges and two Hu moments entered the model (here 4 of 8 → 7 of 8)."""
+    from services.planner.categories import CategoryModel
+    from services.planner.language import np_iou
+    from services.planner.scene_vision import SceneVision
+    from services.planner.workspace import crop_to_workspace
+
+    kinds, model = {"box": "box", "juice_box": "box", "ball": "ball"}, CategoryModel.load()
+    scenes = generate("unseen-objects", 8, 0)
+    right = total = 0
+    for index in (1, 2, 3, 6, 7):
+        with Emulator(scenes[index]) as emu:
+            head, empty, truth = emu.render("head"), evaluation._empty_table(emu), evaluation._truth_boxes(emu)
+        vision = SceneVision(DEFAULT_WORKSPACE, crop_to_workspace(empty, DEFAULT_WORKSPACE), model)
+        seen = vision.objects(crop_to_workspace(head, DEFAULT_WORKSPACE))
+        for obj in scenes[index].objects:
+            if obj.category not in kinds or obj.name not in truth:
+                continue
+            match = max(seen, key=lambda o: np_iou(o.box, truth[obj.name]))
+            if np_iou(match.box, truth[obj.name]) < 0.5:
+                continue
+            total += 1
+            kind = kinds[obj.category]
+            right += sum(p for c, p in match.category_probs.items() if kinds.get(c) == kind) >= 0.4
+    assert total == 8 and right >= 6, f"{right} of {total} boxes and balls taken for what they are"
