@@ -129,7 +129,9 @@ def _init_worker(render_threads: int | None = None) -> None:
         os.environ.setdefault("LP_NUM_THREADS", str(render_threads))
 
 
-NOISY_PHASES = frozenset({"transfer", "approach"})  # execution noise stays away from contact and the grasp
+# By default execution noise stays away from contact and the grasp; `noise_phases` may carry it into the descent,
+# where the shipped checkpoint's failed grasps go astray (docs/controller.md).
+NOISY_PHASES = ("transfer", "approach")
 NOISE_CORRELATION = 0.8  # per control step: the perturbation drifts like a real tracking error, not white jitter
 
 
@@ -142,10 +144,11 @@ class ExecutionNoise:
     idea of DART, Laskey et al. 2017), which one clean demonstration per scene never shows.
     """
 
-    def __init__(self, std: float, seed: int) -> None:
+    def __init__(self, std: float, seed: int, phases: Sequence[str] = NOISY_PHASES) -> None:
         from sim_robot.spec import ROBOT
 
         self.std = float(std)
+        self.phases = frozenset(phases)
         self.arm = ROBOT.arm_slice
         self.rng = np.random.default_rng(seed)
         self.offset = np.zeros(len(ROBOT.home))
@@ -157,7 +160,7 @@ class ExecutionNoise:
             return action
         c = NOISE_CORRELATION
         shape = self.offset[self.arm].shape
-        fresh = self.rng.normal(size=shape) if phase in NOISY_PHASES else np.zeros(shape)
+        fresh = self.rng.normal(size=shape) if phase in self.phases else np.zeros(shape)
         # Outside the noisy phases the offset decays rather than vanishing, so the executed target never jumps.
         self.offset[self.arm] = c * self.offset[self.arm] + self.std * np.sqrt(1 - c * c) * fresh
         return np.clip(action + self.offset, ROBOT.lower, ROBOT.upper)
@@ -225,10 +228,11 @@ def record_attempt(
     table_masks: bool = False,
     lookahead: bool = True,
     grasp_offsets: float = 0.0,
+    noise_phases: Sequence[str] = NOISY_PHASES,
 ) -> dict[str, Any]:
     """Run the expert once with recording; on success write the episode to `staged`. Returns a summary.
 
-    With `execution_noise` [rad, std] the arm executes perturbed targets during transfer and approach while the
+    With `execution_noise` [rad, std] the arm executes perturbed targets during `noise_phases` while the
     recorded actions stay the expert's (`ExecutionNoise`); with `table_masks` where each camera sees the table
     top is recorded too; `lookahead=False` records the expert's first-choice grasp without trying it first;
     with `grasp_offsets` that share of the attempts executes its grasp beside the object (`GraspOffset`) and
@@ -249,7 +253,7 @@ def record_attempt(
         # Rendering is most of an attempt's cost, so failures (often a third or more) never pay for it.
         expert = Expert(em, attempt.target, seed=attempt.seed, lookahead=lookahead,
                         retries=1 if grasp_offsets > 0 else 0)
-        noise = ExecutionNoise(execution_noise, derive_seed(attempt.seed, 2))
+        noise = ExecutionNoise(execution_noise, derive_seed(attempt.seed, 2), noise_phases)
         offset = GraspOffset.draw(em, derive_seed(attempt.seed, 3), grasp_offsets)
         states, actions, executed = [], [], []
         while not expert.done:
@@ -319,6 +323,7 @@ def collect(
     table_masks: bool = False,
     lookahead: bool = True,
     grasp_offsets: float = 0.0,
+    noise_phases: Sequence[str] = NOISY_PHASES,
 ) -> CollectReport:
     """Record until the dataset at `out_dir` holds `episodes` successful demonstrations.
 
@@ -327,7 +332,8 @@ def collect(
     records where each camera sees the table top (`head_table`, `wrist_table`). `lookahead=False` records the
     expert without its look-ahead (`EXPERT_NAME_NO_LOOKAHEAD`: the grasps scripted-expert-v2 planned).
     `grasp_offsets` records that share of the demonstrations with the grasp executed beside the object, carried
-    into a retry or corrected on the way down (`GraspOffset`).
+    into a retry or corrected on the way down (`GraspOffset`). `noise_phases` names the expert's phases in which
+    the execution noise is drawn (`NOISY_PHASES` by default).
     """
     from sim_robot.success import HOLD_SECONDS
 
@@ -342,8 +348,16 @@ def collect(
         raise ValueError(f"execution_noise must be >= 0 rad, got {execution_noise}")
     collection = {"expert": EXPERT_NAME if lookahead else EXPERT_NAME_NO_LOOKAHEAD, **source.describe(), "seed": seed, "hold_seconds": hold,
                   "resolution": list(resolution)}
+    from sim_robot.expert import PHASES, RETRY_PHASES
+
+    phase_names = list(dict.fromkeys(name for name, _ in PHASES + RETRY_PHASES))
+    if not noise_phases or set(noise_phases) - set(phase_names):
+        raise ValueError(f"noise_phases must be some of the expert's phases {', '.join(phase_names)}, "
+                         f"got {list(noise_phases)}")
     if execution_noise:  # only when used, so datasets recorded before the option existed stay resumable
         collection["execution_noise"] = float(execution_noise)
+        if tuple(noise_phases) != NOISY_PHASES:
+            collection["noise_phases"] = list(noise_phases)
     if table_masks:
         collection["table_masks"] = True
     if not 0 <= grasp_offsets <= 1:
@@ -380,7 +394,8 @@ def collect(
         def job(k: int) -> tuple:
             return (source.attempt(k), resolution, str(writer.staging_dir()),
                     {"hold_seconds": hold, "execution_noise": execution_noise, "table_masks": table_masks,
-                     "lookahead": lookahead, "grasp_offsets": grasp_offsets})
+                     "lookahead": lookahead, "grasp_offsets": grasp_offsets,
+                     "noise_phases": tuple(noise_phases)})
 
         if workers == 1:
             while len(writer.episodes) < episodes:

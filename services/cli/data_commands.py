@@ -18,7 +18,8 @@ def _collect(args: argparse.Namespace) -> int:
         report = collect(args.out, args.episodes, split=args.split, seed=args.seed, workers=args.workers,
                          resolution=parse_resolution(args.resolution), progress=not args.quiet,
                          execution_noise=args.execution_noise, table_masks=args.table_masks,
-                         lookahead=not args.no_lookahead, grasp_offsets=args.grasp_offsets)
+                         lookahead=not args.no_lookahead, grasp_offsets=args.grasp_offsets,
+                         noise_phases=tuple(args.noise_phases.split(",")))
     except (DatasetError, ValueError) as exc:
         # e.g. resuming a dataset recorded with other arguments: a usage error, not a crash.
         raise InvalidArgument(str(exc)) from exc
@@ -84,6 +85,7 @@ def _eval_grasp(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """`dexgrasp collect`."""
     from sim_robot.dataset import DEFAULT_RESOLUTION
+    from sim_robot.recorder import NOISY_PHASES
     from sim_robot.splits import SPLIT_NAMES
 
     default_res = f"{DEFAULT_RESOLUTION[0]}x{DEFAULT_RESOLUTION[1]}"
@@ -98,6 +100,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="std [rad] of correlated offsets added to the executed arm targets during transfer and "
                         "approach while the expert's own targets are recorded: demonstrations of recovery "
                         "(sim_robot.recorder.ExecutionNoise; 0: off)")
+    p.add_argument("--noise-phases", dest="noise_phases", default=",".join(NOISY_PHASES),
+                   help="comma-separated phases of the expert (sim_robot.expert.PHASES) in which the execution "
+                        f"noise is drawn ({','.join(NOISY_PHASES)}); it decays over the few steps after them")
     p.add_argument("--table-masks", dest="table_masks", action="store_true",
                    help="also record where each camera sees the table top (head_table, wrist_table), for "
                         "table-cover augmentation in training")

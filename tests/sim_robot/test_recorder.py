@@ -171,6 +171,17 @@ def test_execution_noise_is_correlated_bounded_and_arm_only():
     assert recorder.ExecutionNoise(0.0, seed=3).executed(a, "transfer") is a
 
 
+def test_execution_noise_can_be_carried_into_the_descent(tmp_path):
+    a = np.zeros(13)
+    default, descent = (recorder.ExecutionNoise(0.02, seed=3, phases=p)
+                        for p in (recorder.NOISY_PHASES, ("transfer", "approach", "descend")))
+    quiet = np.array([default.executed(a, "descend") for _ in range(40)])
+    noisy = np.array([descent.executed(a, "descend") for _ in range(40)])
+    assert np.abs(quiet).max() == 0 and np.abs(noisy[10:, :7]).std() > 0.01
+    with pytest.raises(ValueError, match="expert's phases.*'hover'"):
+        recorder.collect(tmp_path / "x", 1, split="single-seen", execution_noise=0.02, noise_phases=("hover",))
+
+
 def test_without_lookahead_the_expert_is_named_apart_and_takes_its_first_choice(tmp_path, two):
     _collect(tmp_path / "first", 1, lookahead=False)
     first = Dataset(tmp_path / "first")
