@@ -27,7 +27,7 @@ MODEL_PATH = Path(__file__).with_name("data") / "categories.json"
 # 57% and 46% (docs/planner.md).
 # The outline's corners (a polygon fitted within 2 % of the perimeter), the share of it on long straight edges and
 # two Hu moments tell a box's straight-sided outline from a cylinder's and a ball's: zero-shot accuracy on the
-# unseen objects' detections 59 → 65 %, boxes found 34 → 66 % (at p ≥ 0.4), balls 68 → 85 % (docs/planner.md).
+# unseen objects' detections 56 → 65 %, boxes found 34 → 66 % (at p ≥ 0.4), balls 68 → 85 % (docs/planner.md).
 FEATURE_NAMES = ("aspect", "fill", "circularity", "solidity", "height_over_width", "log_area", "y", "x",
                  "top_width", "bottom_width", "width_spread", "ellipse_overlap", "notch_depth",
                  "corners", "straight_share", "hu2", "hu3")  # fmt: skip
