@@ -15,7 +15,7 @@ import json
 import os
 import shutil
 import uuid
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -500,6 +500,10 @@ class Dataset:
             ep = self._open[i] = Episode(self.path, self.episodes[i])
         return ep
 
+    def part_of(self, i: int) -> "Dataset":
+        """The dataset directory episode i was recorded in (this one; a union's member)."""
+        return self
+
     def steps(self) -> np.ndarray:
         """(total_steps, 2) int64 array of (episode, t) for every step, in global step order."""
         lengths = np.diff(self._ends, prepend=0)
@@ -528,3 +532,51 @@ class Dataset:
     def disk_bytes(self) -> int:
         """Bytes of all files under the dataset directory."""
         return sum(f.stat().st_size for f in self.path.rglob("*") if f.is_file())
+
+
+class DatasetUnion(Dataset):
+    """Several datasets read as one, episodes in the order given (the first dataset's, then the next's) — e.g.
+    the expert's demonstrations and corrections recorded from a learnt policy's states (`collect --takeover`).
+    Their cameras, robot and control rate must agree. `limit` applies to the union."""
+
+    def __init__(self, paths: Sequence[str | Path], limit: int | None = None) -> None:
+        if len(paths) < 2:
+            raise DatasetError(f"a union needs at least two datasets, got {list(map(str, paths))}")
+        self.parts = [Dataset(p) for p in paths]
+        first = self.parts[0]
+        for part in self.parts[1:]:
+            for what in ("camera_sizes", "robot"):
+                if part.manifest[what] != first.manifest[what]:
+                    raise DatasetError(f"{part.path}: {what} {part.manifest[what]} differ from {first.path}'s "
+                                       f"{first.manifest[what]}: these datasets cannot be trained on together")
+        # Episode i of the union is episode local[i] of part owner[i].
+        self._where = [(k, i) for k, part in enumerate(self.parts) for i in range(len(part))]
+        if limit is not None:
+            if limit < 1:
+                raise DatasetError(f"episode limit must be ≥ 1, got {limit}")
+            self._where = self._where[:limit]
+        self.path = first.path
+        self.manifest = {**first.manifest,
+                         "collection": {"union": [{"path": str(Path(p.path).resolve()), **p.collection}
+                                                  for p in self.parts]},
+                         "episodes": [self.parts[k].manifest["episodes"][i] for k, i in self._where],
+                         "failures": [f for p in self.parts for f in p.failures]}
+        self.episodes = [EpisodeInfo.from_json(j, e) for j, e in enumerate(self.manifest["episodes"])]
+        self._ends = np.cumsum(np.array([e.steps for e in self.episodes], dtype=np.int64))
+        self._open = {}
+
+    @property
+    def paths(self) -> list[Path]:
+        return [p.path for p in self.parts]
+
+    def episode(self, i: int) -> Episode:
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"union of {self.paths}: {len(self)} episodes, asked for #{i}")
+        k, local = self._where[i % len(self)]
+        return self.parts[k].episode(local)
+
+    def part_of(self, i: int) -> Dataset:
+        return self.parts[self._where[i % len(self)][0]]
+
+    def disk_bytes(self) -> int:
+        return sum(p.disk_bytes() for p in self.parts)

@@ -108,6 +108,17 @@ class HoldStillPolicy(Policy):
         return self._hold
 
 
+def observe(emulator: "Emulator", policy: Policy, target: str, started_at: float) -> PolicyObservation:
+    """This control step's observation for `policy`, rendering only what it observes."""
+    want = policy.observes
+    return PolicyObservation(
+        state=emulator.state(), time=emulator.sim_time - started_at,
+        head=emulator.render("head") if "head" in want else None,
+        wrist=emulator.render("wrist") if "wrist" in want else None,
+        mask=emulator.object_mask(target, "head") if "mask" in want else None,
+    )
+
+
 PolicyFactory = Callable[[int], Policy]  # seed -> a policy for one episode
 POLICIES: dict[str, PolicyFactory] = {"expert": ExpertPolicy, "hold-still": lambda seed: HoldStillPolicy()}
 
@@ -220,19 +231,11 @@ class _EpisodeRun:
         self.approach = _Approach()
         self.policy.reset(self.em, self.spec.target)
 
-    def _observe(self) -> PolicyObservation:
-        want = self.policy.observes
-        return PolicyObservation(
-            state=self.em.state(), time=self.em.sim_time - self.started_at,
-            head=self.em.render("head") if "head" in want else None,
-            wrist=self.em.render("wrist") if "wrist" in want else None,
-            mask=self.em.object_mask(self.spec.target, "head") if "mask" in want else None,
-        )
-
     def tick(self) -> None:
         """One control step of the current attempt; ends and judges the attempt when it is over."""
         t0 = time.perf_counter()
-        action = np.asarray(self.policy.act(self._observe()), dtype=np.float64)
+        action = np.asarray(self.policy.act(observe(self.em, self.policy, self.spec.target, self.started_at)),
+                            dtype=np.float64)
         self.em.step(action)
         self.last_action = action
         self.steps += 1

@@ -356,6 +356,36 @@ _ALTERNATIVES = (GraspStrategy(rank=1), GraspStrategy(rank=2),
                  *(GraspStrategy(kind=k, yaw=y) for k in (None, "top") for y in (_TURN, -_TURN)))
 LOOKAHEAD_HOLD_S = 1.0  # [s] a trial counts when the target is lifted and still held this long
 
+# Taking over a hand that another policy moved (`Expert(takeover=True)`): the expert goes on from the phase the
+# hand is in rather than from the start, so the demonstration shows the nearest way to the grasp from there.
+TAKEOVER_CLOSING = 0.5  # finger closure above which the other policy had begun to close the hand
+TAKEOVER_AT_GRASP = 0.02  # [m] a closing hand this near the grasp position closes there; further, it retries
+TAKEOVER_BESIDE = 0.04  # [m] a hand below its standoff and this far beside its grasp rises to the standoff first
+_APPROACH_SPEED = 0.008  # [m per control step] of a taken-over approach (about the expert's own)
+_DESCEND_SPEED = 0.10 / 14  # [m per control step]: the expert's descent covers ~10 cm in 14 steps
+
+
+def takeover_phases(plan: GraspPlan, site: np.ndarray, closure: float) -> list[tuple[str, int]]:
+    """The expert's remaining phases for a hand at `site` [m] with its fingers `closure` closed, planning `plan`:
+    a hand that has begun to close closes (at the grasp) or opens and grasps again (beside it); a hand above its
+    standoff, or below it but far beside the grasp, approaches the standoff and descends; a hand on its way down
+    near the grasp descends from where it is."""
+    lengths = dict(PHASES)
+    if closure > TAKEOVER_CLOSING:
+        if np.linalg.norm(site - plan.position) <= TAKEOVER_AT_GRASP:
+            return [("close", lengths["close"]), ("lift", lengths["lift"])]
+        return [*RETRY_PHASES, ("lift", lengths["lift"])]
+    to_grasp = plan.position - site
+    approach_axis = plan.rotation[:, 2]  # the palm normal: down for top grasps, towards the object for side ones
+    past_standoff = (site - plan.standoff) @ approach_axis > 0.01
+    beside = np.linalg.norm(to_grasp - (to_grasp @ approach_axis) * approach_axis)
+    if past_standoff and beside <= TAKEOVER_BESIDE:
+        steps = int(np.clip(math.ceil(np.linalg.norm(to_grasp) / _DESCEND_SPEED), 4, lengths["descend"]))
+        return [("descend", steps), ("close", lengths["close"]), ("lift", lengths["lift"])]
+    approach = int(np.clip(math.ceil(np.linalg.norm(plan.standoff - site) / _APPROACH_SPEED), 4, 2 * lengths["approach"]))
+    return [("approach", approach), ("descend", lengths["descend"]), ("close", lengths["close"]),
+            ("lift", lengths["lift"])]
+
 
 class Expert:
     """Closed-loop scripted grasp of one target; `act` once per control step until `done`.
@@ -366,10 +396,14 @@ class Expert:
     is undone in the real world: it plans once, by simulation, and acts once.
 
     With `retries` the expert, when its hand closes on nothing (`Emulator.finger_closure`), opens it, goes
-    back to the re-planned standoff and grasps again, at most that many times (`retried` counts them)."""
+    back to the re-planned standoff and grasps again, at most that many times (`retried` counts them).
+
+    With `takeover` the expert takes over a hand another policy has moved: it starts from the commanded targets
+    (not the measured state, so the commands stay continuous) in the phase the hand is in (`takeover_phases`)."""
 
     def __init__(self, emulator: Emulator, target_name: str, seed: int = 0, noise: NoiseConfig | None = None,
-                 *, strategy: GraspStrategy | None = None, lookahead: bool = True, retries: int = 0) -> None:
+                 *, strategy: GraspStrategy | None = None, lookahead: bool = True, retries: int = 0,
+                 takeover: bool = False) -> None:
         emulator._check_object(target_name)
         self.em = emulator
         self.target = target_name
@@ -386,17 +420,27 @@ class Expert:
         self.phase_index = 0
         self.phase_t = 0
         self.retries_left, self.retried = int(retries), 0
-        self.q_cmd = emulator.state()
         self._arm = ROBOT.arm_slice
         self._hand = ROBOT.hand_slice
         self._max_step = ROBOT.max_speed * ROBOT.control_period
-        self._phase_start_pose = emulator.grasp_site_pose()
-        self._lift_start: tuple[np.ndarray, np.ndarray] | None = None
+        if takeover:
+            self.q_cmd = emulator.last_action()
+            self._phase_start_pose = self.ik.site_pose(self.q_cmd[self._arm], emulator.data.qpos)
+        else:
+            self.q_cmd = emulator.state()
+            self._phase_start_pose = emulator.grasp_site_pose()
         if strategy is None:
-            strategy = choose_strategy(emulator, target_name, seed, noise) if lookahead else GraspStrategy()
+            strategy = (choose_strategy(emulator, target_name, seed, noise, takeover=takeover) if lookahead
+                        else GraspStrategy())
         self.strategy = strategy
         self.plan = plan_grasp(emulator, target_name, self.offset, self.yaw_noise, strategy=strategy)
         self.posture = np.asarray(ROBOT.home)[self._arm]
+        # A taken-over hand already closing closes on from where it is, not from the pre-shape.
+        self._close_from: np.ndarray | None = None
+        if takeover:
+            self.phases = takeover_phases(self.plan, self._phase_start_pose[0], emulator.finger_closure())
+            if self.phases[0][0] == "close":
+                self._close_from = self.q_cmd[self._hand].copy()
 
     @property
     def done(self) -> bool:
@@ -430,7 +474,8 @@ class Expert:
             hand_target = self.plan.approach_shape + s * (self.plan.preshape - self.plan.approach_shape)
         elif name == "close":
             pos, rot = self.plan.position, self.plan.rotation
-            hand_target = self.plan.preshape + s * (CLOSED - self.plan.preshape)
+            h0 = self.plan.preshape if self._close_from is None else self._close_from
+            hand_target = h0 + s * (CLOSED - h0)
         elif name == "reopen":
             pos, rot = p0 + np.array([0.0, 0.0, REOPEN_RISE * s]), r0
             hand_target = CLOSED + s * (self.plan.approach_shape - CLOSED)
@@ -466,7 +511,8 @@ class Expert:
                 self._phase_start_pose = self.ik.site_pose(self.q_cmd[self._arm], self.em.data.qpos)
 
 
-def choose_strategy(emulator: Emulator, target: str, seed: int = 0, noise: NoiseConfig | None = None) -> GraspStrategy:
+def choose_strategy(emulator: Emulator, target: str, seed: int = 0, noise: NoiseConfig | None = None,
+                    takeover: bool = False) -> GraspStrategy:
     """The first strategy whose grasp, tried in a copy of the world with the same seed and noise, lifts the target
     and holds it for LOOKAHEAD_HOLD_S; the planner's own when none does. Alternatives that come out as a grasp
     already tried (an object with fewer directions than ranks) are skipped."""
@@ -476,7 +522,7 @@ def choose_strategy(emulator: Emulator, target: str, seed: int = 0, noise: Noise
     for strategy in (GraspStrategy(), *_ALTERNATIVES):
         trial = emulator.fork()
         try:
-            expert = Expert(trial, target, seed=seed, noise=noise, strategy=strategy)
+            expert = Expert(trial, target, seed=seed, noise=noise, strategy=strategy, takeover=takeover)
         except ValueError:  # e.g. no side grasp fits the object
             continue
         # A forced kind differs from the same first plan left free: re-planning may switch a free plan's kind

@@ -218,6 +218,35 @@ class GraspOffset:
         return np.clip(out, self.lower, self.upper)
 
 
+DEFAULT_TAKEOVER_STEPS = (15, 45)  # the learnt policy's approach and descent (~75 steps to a lifted object)
+
+
+@dataclass(frozen=True)
+class Takeover:
+    """Another policy drives each attempt's first steps, then the expert takes over from where it left the hand
+    (`Expert(takeover=True)`); only the expert's part is recorded. With the policy a learnt controller, this
+    shows it the way to the grasp from the states it drives itself into, which the expert's own demonstrations
+    never reach — the data-aggregation idea of DAgger (Ross et al. 2011), labelled by the privileged expert.
+
+    `policy` is a `sim_robot.evaluation` policy factory (seed -> Policy, picklable for spawned workers), `name`
+    what the manifest records of it; the hand-over step is drawn per attempt from `steps` (inclusive)."""
+
+    policy: Any
+    name: str
+    steps: tuple[int, int] = DEFAULT_TAKEOVER_STEPS
+
+    def __post_init__(self) -> None:
+        lo, hi = self.steps
+        if not 1 <= lo <= hi:
+            raise ValueError(f"takeover steps must satisfy 1 <= first <= last, got {lo}:{hi}")
+
+    def describe(self) -> dict[str, Any]:
+        return {"policy": self.name, "steps": list(self.steps)}
+
+    def step(self, seed: int) -> int:
+        return int(np.random.default_rng(derive_seed(seed, 4)).integers(self.steps[0], self.steps[1] + 1))
+
+
 def record_attempt(
     attempt: Attempt,
     resolution: tuple[int, int],
@@ -229,6 +258,7 @@ def record_attempt(
     lookahead: bool = True,
     grasp_offsets: float = 0.0,
     noise_phases: Sequence[str] = NOISY_PHASES,
+    takeover: Takeover | None = None,
 ) -> dict[str, Any]:
     """Run the expert once with recording; on success write the episode to `staged`. Returns a summary.
 
@@ -236,7 +266,8 @@ def record_attempt(
     recorded actions stay the expert's (`ExecutionNoise`); with `table_masks` where each camera sees the table
     top is recorded too; `lookahead=False` records the expert's first-choice grasp without trying it first;
     with `grasp_offsets` that share of the attempts executes its grasp beside the object (`GraspOffset`) and
-    the expert retries once after closing on nothing."""
+    the expert retries once after closing on nothing; with `takeover` another policy drives the first steps and
+    the episode holds the expert's part only (`Takeover`)."""
     _init_worker()
     from sim_robot.emulator import Emulator
     from sim_robot.expert import Expert
@@ -249,13 +280,34 @@ def record_attempt(
     summary: dict[str, Any] = {"attempt": attempt.index, "scene_id": scene_id, "split": split,
                                "target": attempt.target, "seed": attempt.seed}
     with Emulator(attempt.scene, camera_sizes=sizes, seed=attempt.seed) as em:
-        # Pass 1, physics only: the expert and the paper's hold test decide whether the attempt is kept.
-        # Rendering is most of an attempt's cost, so failures (often a third or more) never pay for it.
+        # Pass 1, physics only (but for what a taking-over policy renders): the expert and the paper's hold test
+        # decide whether the attempt is kept. Rendering is most of an attempt's cost, so failures (often a third
+        # or more) never pay for it.
+        states, actions, executed = [], [], []
+        start = 0  # the first step recorded: the expert's first
+        if takeover is not None:
+            from sim_robot.evaluation import observe
+
+            start = takeover.step(attempt.seed)
+            policy = takeover.policy(attempt.seed)
+            policy.reset(em, attempt.target)
+            started_at = em.sim_time
+            try:
+                for _ in range(start):
+                    states.append(em.state())
+                    actions.append(np.asarray(policy.act(observe(em, policy, attempt.target, started_at)),
+                                              dtype=np.float64))
+                    executed.append(actions[-1])
+                    em.step(actions[-1])
+            finally:
+                policy.close()
+            summary["takeover_step"] = start
         expert = Expert(em, attempt.target, seed=attempt.seed, lookahead=lookahead,
-                        retries=1 if grasp_offsets > 0 else 0)
+                        retries=1 if grasp_offsets > 0 else 0, takeover=takeover is not None)
+        if takeover is not None:
+            summary["takeover_phase"] = expert.phase
         noise = ExecutionNoise(execution_noise, derive_seed(attempt.seed, 2), noise_phases)
         offset = GraspOffset.draw(em, derive_seed(attempt.seed, 3), grasp_offsets)
-        states, actions, executed = [], [], []
         while not expert.done:
             states.append(em.state())
             phase = expert.phase
@@ -276,6 +328,9 @@ def record_attempt(
                 if not np.array_equal(em.state(), states[t]):
                     raise RuntimeError(f"scene {scene_id!r} attempt {attempt.index}: replay diverged at step {t}; "
                                        "the emulator is not deterministic, recording would not match its test")
+                if t < start:
+                    em.step(a)
+                    continue
                 # Observation first, then the action that answers it: (o_t, a_t) as the controller learns them.
                 heads.append(em.render("head"))
                 wrists.append(em.render("wrist"))
@@ -284,13 +339,15 @@ def record_attempt(
                     tables[camera].append(em.table_mask(camera))
                 em.step(a)
             data = EpisodeData(
-                head=np.stack(heads), wrist=np.stack(wrists), state=np.stack(states), action=np.stack(actions),
+                head=np.stack(heads), wrist=np.stack(wrists), state=np.stack(states[start:]),
+                action=np.stack(actions[start:]),
                 mask=np.stack(masks), scene=attempt.scene.model_dump(mode="json"), scene_id=scene_id, split=split,
                 target=attempt.target, success=True,
                 extra={"attempt": attempt.index, "seed": attempt.seed, "grasp": expert.plan.kind,
                        "strategy": asdict(expert.strategy),  # which of the expert's grasps its look-ahead took
                        **({"retried": expert.retried} if grasp_offsets > 0 else {}),
-                       **({"grasp_offset": offset.describe()} if offset else {})},
+                       **({"grasp_offset": offset.describe()} if offset else {}),
+                       **({k: summary[k] for k in ("takeover_step", "takeover_phase")} if takeover else {})},
                 **({f"{c}_table": np.stack(m) for c, m in tables.items()} if table_masks else {}),
             )
             if data.camera_sizes != sizes:
@@ -324,6 +381,7 @@ def collect(
     lookahead: bool = True,
     grasp_offsets: float = 0.0,
     noise_phases: Sequence[str] = NOISY_PHASES,
+    takeover: Takeover | None = None,
 ) -> CollectReport:
     """Record until the dataset at `out_dir` holds `episodes` successful demonstrations.
 
@@ -333,7 +391,8 @@ def collect(
     expert without its look-ahead (`EXPERT_NAME_NO_LOOKAHEAD`: the grasps scripted-expert-v2 planned).
     `grasp_offsets` records that share of the demonstrations with the grasp executed beside the object, carried
     into a retry or corrected on the way down (`GraspOffset`). `noise_phases` names the expert's phases in which
-    the execution noise is drawn (`NOISY_PHASES` by default).
+    the execution noise is drawn (`NOISY_PHASES` by default). With `takeover` another policy drives each
+    attempt's first steps and the expert's part from there is recorded (`Takeover`).
     """
     from sim_robot.success import HOLD_SECONDS
 
@@ -364,6 +423,8 @@ def collect(
         raise ValueError(f"grasp_offsets is a share of the attempts, 0..1, got {grasp_offsets}")
     if grasp_offsets:
         collection["grasp_offsets"] = float(grasp_offsets)
+    if takeover is not None:
+        collection["takeover"] = takeover.describe()
     t0 = time.perf_counter()
     writer = DatasetWriter(out_dir, camera_sizes={"head": resolution, "wrist": resolution}, collection=collection)
     try:
@@ -395,7 +456,7 @@ def collect(
             return (source.attempt(k), resolution, str(writer.staging_dir()),
                     {"hold_seconds": hold, "execution_noise": execution_noise, "table_masks": table_masks,
                      "lookahead": lookahead, "grasp_offsets": grasp_offsets,
-                     "noise_phases": tuple(noise_phases)})
+                     "noise_phases": tuple(noise_phases), "takeover": takeover})
 
         if workers == 1:
             while len(writer.episodes) < episodes:

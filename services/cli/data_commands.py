@@ -15,11 +15,13 @@ def _collect(args: argparse.Namespace) -> int:
     from sim_robot.recorder import collect, parse_resolution
 
     try:
+        resolution = parse_resolution(args.resolution)
+        takeover = _takeover(args.takeover, args.takeover_steps, resolution, args.workers) if args.takeover else None
         report = collect(args.out, args.episodes, split=args.split, seed=args.seed, workers=args.workers,
-                         resolution=parse_resolution(args.resolution), progress=not args.quiet,
+                         resolution=resolution, progress=not args.quiet,
                          execution_noise=args.execution_noise, table_masks=args.table_masks,
                          lookahead=not args.no_lookahead, grasp_offsets=args.grasp_offsets,
-                         noise_phases=tuple(args.noise_phases.split(",")))
+                         noise_phases=tuple(args.noise_phases.split(",")), takeover=takeover)
     except (DatasetError, ValueError) as exc:
         # e.g. resuming a dataset recorded with other arguments: a usage error, not a crash.
         raise InvalidArgument(str(exc)) from exc
@@ -27,6 +29,24 @@ def _collect(args: argparse.Namespace) -> int:
           f"{report.new_failures} failed attempts skipped, {report.failures} in all), "
           f"{report.disk_bytes / 1e6:.1f} MB, {report.demos_per_min:.1f} demos/min")
     return 0
+
+
+def _takeover(checkpoint: str, steps: str, resolution: tuple[int, int], workers: int):
+    """The controller at `checkpoint` ("shipped": the service's default) driving the first steps of each attempt."""
+    from services.controller.eval_policy import ControllerPolicyFactory
+    from sim_robot.recorder import Takeover
+
+    try:
+        first, last = (int(v) for v in steps.split(":"))
+    except ValueError:
+        raise InvalidArgument(f"--takeover-steps must look like 15:45, got {steps!r}") from None
+    # One intra-op thread per recording worker: the workers already use the cores.
+    factory = ControllerPolicyFactory(checkpoint="" if checkpoint == "shipped" else checkpoint,
+                                      torch_threads=1 if workers > 1 else 0)
+    if factory.resolution() != resolution:
+        raise InvalidArgument(f"--takeover controller expects {factory.resolution()} frames; record at its "
+                              f"resolution (--resolution {factory.resolution()[0]}x{factory.resolution()[1]})")
+    return Takeover(policy=factory, name=factory.api().describe().model_id, steps=(first, last))
 
 
 def _eval_grasp(args: argparse.Namespace) -> int:
@@ -85,7 +105,7 @@ def _eval_grasp(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """`dexgrasp collect`."""
     from sim_robot.dataset import DEFAULT_RESOLUTION
-    from sim_robot.recorder import NOISY_PHASES
+    from sim_robot.recorder import DEFAULT_TAKEOVER_STEPS, NOISY_PHASES
     from sim_robot.splits import SPLIT_NAMES
 
     default_res = f"{DEFAULT_RESOLUTION[0]}x{DEFAULT_RESOLUTION[1]}"
@@ -113,6 +133,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="share 0..1 of the demonstrations whose grasp is executed 2.5-5 cm beside the object, "
                         "half of them carried into the grasp (the expert, closing on nothing, opens and grasps "
                         "again) and half corrected on the way down (sim_robot.recorder.GraspOffset; 0: off)")
+    p.add_argument("--takeover", default="",
+                   help="a controller checkpoint directory (or 'shipped') that drives each attempt's first steps "
+                        "before the expert takes over from where it left the hand; only the expert's part is "
+                        "recorded: corrections from the states the controller reaches (sim_robot.recorder.Takeover)")
+    p.add_argument("--takeover-steps", dest="takeover_steps", default="{}:{}".format(*DEFAULT_TAKEOVER_STEPS),
+                   help="range FIRST:LAST of the control step at which the expert takes over, drawn per attempt")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_collect)
 

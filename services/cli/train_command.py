@@ -15,7 +15,9 @@ def _train(args: argparse.Namespace) -> int:
     from services.controller.training import TrainOptions, train
 
     fields = {f.name for f in dataclasses.fields(TrainOptions)}
-    options = TrainOptions(**{k: v for k, v in vars(args).items() if k in fields and v is not None})
+    values = {k: v for k, v in vars(args).items() if k in fields and v is not None}
+    values["data"] = values["data"][0] if len(values["data"]) == 1 else tuple(values["data"])
+    options = TrainOptions(**values)
     summary = train(options)
     print(json.dumps(summary))
     return 0
@@ -45,7 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Train (or resume, when OUT/last exists) the diffusion controller. Multi-process "
                                    "DDP: run under torchrun.")
     p.add_argument("--preset", required=True, choices=sorted(PRESETS))
-    p.add_argument("--data", required=True, help="dataset directory (docs/controller.md)")
+    p.add_argument("--data", required=True, nargs="+", type=str,
+                   help="dataset directory (docs/controller.md); several are trained on as one")
     p.add_argument("--out", required=True, help="run directory: checkpoints last/ and final/, train_log.jsonl")
     p.add_argument("--steps", type=int, default=d.steps, help="optimizer steps in total")
     p.add_argument("--batch-size", dest="batch_size", type=int, default=d.batch_size, help="per process")

@@ -9,20 +9,24 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from dexgrasp_client.errors import InvalidArgument
-from sim_robot.dataset import Dataset, DatasetError
+from sim_robot.dataset import Dataset, DatasetError, DatasetUnion
 
 from .normalizer import Normalizer
 
 
-def open_dataset(path: str | Path, limit: int | None = None) -> Dataset:
+def open_dataset(path: str | Path | Sequence[str | Path], limit: int | None = None) -> Dataset:
+    """One dataset directory, or several read as one (`DatasetUnion`)."""
     try:
-        return Dataset(path, limit)
+        if isinstance(path, (str, Path)):
+            return Dataset(path, limit)
+        return Dataset(path[0], limit) if len(path) == 1 else DatasetUnion(path, limit)
     except DatasetError as exc:
         raise InvalidArgument(str(exc)) from None
 

@@ -38,6 +38,7 @@ CAMERAS = ("head", "wrist")
 
 
 def _save_atomic(path: Path, array: np.ndarray) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp.npy")
     np.save(tmp, array, allow_pickle=False)
     os.replace(tmp, path)
@@ -55,7 +56,6 @@ class FeatureCache:
         self.jitter = jitter or ColorJitter()
         self.seed = seed
         self.input_size = encoders["head"].spec.input_size
-        self.fingerprint = recipe_fingerprint(dataset)
         self._stems: dict[int, str] = {}
         self.pixel_cameras = tuple(cam for cam in CAMERAS if encoders[cam].spec.trainable)
         if (covers is not None or light is not None) and self.pixel_cameras:
@@ -67,9 +67,9 @@ class FeatureCache:
                                                                          f"+light{light.share:g}")
         self.dirs = {cam: Path(root) / (f"pixels@{enc.spec.input_size}" if cam in self.pixel_cameras else
                                         f"{enc.spec.encoder_id.replace('/', '_').replace(':', '_')}"
-                                        f"@{enc.spec.input_size}{tag}") / self.fingerprint
+                                        f"@{enc.spec.input_size}{tag}")
                      for cam, enc in encoders.items()}
-        self.mask_dir = Path(root) / f"masks@{self.input_size}" / self.fingerprint
+        self.mask_dir = Path(root) / f"masks@{self.input_size}"
 
     def token_path(self, episode: int, camera: str, variant: int) -> Path:
         return self.dirs[camera] / f"{self._stem(episode)}.{camera}.v{variant}.npy"
@@ -86,19 +86,20 @@ class FeatureCache:
         return self.mask_dir / f"{self._stem(episode)}.mask{self.input_size}.npy"
 
     def _stem(self, episode: int) -> str:
-        """Names an episode's files by its key, length and recorded states: a dataset recorded again into the same
-        directory with the same settings has the same recipe and keys, and its episodes the same lengths more
-        often than not, so only the content tells its files from the old recording's (whose tokens would
-        otherwise be read against the new actions)."""
+        """Names an episode's files by the recipe of the dataset it was recorded in (so datasets trained together
+        share the files they have when trained alone), its key, length and recorded states: a dataset recorded
+        again into the same directory with the same settings has the same recipe and keys, and its episodes the
+        same lengths more often than not, so only the content tells its files from the old recording's (whose
+        tokens would otherwise be read against the new actions)."""
         if episode not in self._stems:
             info = self.dataset.episodes[episode]
             state = np.ascontiguousarray(self.dataset.episode(episode).state[...], dtype=np.float32)
-            self._stems[episode] = f"{info.key}-{info.steps}-{hashlib.sha256(state.tobytes()).hexdigest()[:8]}"
+            recipe = recipe_fingerprint(self.dataset.part_of(episode))
+            self._stems[episode] = (f"{recipe}/{info.key}-{info.steps}-"
+                                    f"{hashlib.sha256(state.tobytes()).hexdigest()[:8]}")
         return self._stems[episode]
 
     def build(self, episodes: list[int], batch: int = 32, progress: bool = True) -> None:
-        for d in (*self.dirs.values(), self.mask_dir):
-            d.mkdir(parents=True, exist_ok=True)
         todo = [i for i in episodes if not self._complete(i)]
         for i in tqdm(todo, desc="feature cache", unit="episode", disable=not progress, dynamic_ncols=True):
             self._build_episode(i, batch)

@@ -48,7 +48,7 @@ LOG_FILE = "train_log.jsonl"
 @dataclass
 class TrainOptions:
     preset: str
-    data: str
+    data: str | tuple[str, ...]  # a dataset directory, or several trained on as one
     out: str
     steps: int = 20000
     batch_size: int = 48  # per process
@@ -281,7 +281,9 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     scheduler = make_scheduler(config)
     start = 0
     resumed = ckpt.read_train_state(out / LAST) if (out / LAST).is_dir() else None
-    meta_common = {"fingerprint": fingerprint(dataset), "path": str(Path(opts.data).resolve()),
+    paths = [opts.data] if isinstance(opts.data, (str, Path)) else list(opts.data)
+    resolved = [str(Path(p).resolve()) for p in paths]
+    meta_common = {"fingerprint": fingerprint(dataset), "path": resolved[0] if len(resolved) == 1 else resolved,
                    "episodes": len(dataset), "train_episodes": len(train_eps), "val_episodes": val_eps}
     if resumed is not None:
         start = _restore(out / LAST, resumed, model, optimizer, lr_schedule, ema, config, meta_common, opts)

@@ -31,7 +31,7 @@ TINY = json.dumps({"hidden": 32, "layers": 1, "heads": 2, "horizon": 8, "execute
 
 
 def options(data, out, **changes) -> TrainOptions:
-    base = dict(preset="cpu", data=str(data), out=str(out), steps=20, batch_size=8, warmup_steps=2, lr=1e-3,
+    base = dict(preset="cpu", data=data if isinstance(data, tuple) else str(data), out=str(out), steps=20, batch_size=8, warmup_steps=2, lr=1e-3,
                 val_every=10, val_samples=16, checkpoint_every=10, val_fraction=0.25, aug_variants=2, threads=1,
                 progress=False, overrides=TINY)
     return TrainOptions(**{**base, **changes})
@@ -275,7 +275,7 @@ def test_cached_variants_show_table_covers_when_asked(tmp_path, make_tiny_datase
     lit = FeatureCache(tmp_path / "cache", dataset, {"head": encoder, "wrist": encoder}, variants=3,
                        light=LightJitter(share=1.0))
     lit.build([1], progress=False)
-    assert lit.dirs["head"].parent.name.endswith("+light1") and torch.equal(tokens(lit, 0), tokens(plain, 0))
+    assert lit.dirs["head"].name.endswith("+light1") and torch.equal(tokens(lit, 0), tokens(plain, 0))
     assert not torch.allclose(tokens(plain, 2).float(), tokens(lit, 2).float(), atol=1e-2)
     with pytest.raises(Exception, match="no head_table"):
         FeatureCache(tmp_path / "cache2", Dataset(make_tiny_dataset("plain", episodes=1)),
@@ -350,3 +350,18 @@ def test_a_dataset_recorded_again_in_place_does_not_read_the_old_recordings_toke
     with torch.inference_mode():
         want = encoder(to_pixels(np.asarray(dataset.episode(1).head[5])[None], encoder.spec.input_size))
     assert torch.allclose(cached.float(), want, atol=1e-2)
+
+
+def test_several_datasets_train_as_one(tiny_dataset, make_tiny_dataset, tmp_path):
+    other = make_tiny_dataset("corrections", episodes=2, seed=5)
+    cache = tmp_path / "cache"
+    train(options(tiny_dataset, tmp_path / "alone", steps=2, val_fraction=0.0, cache_dir=str(cache)))
+    before = {p: p.stat().st_mtime_ns for p in cache.rglob("*.npy")}
+    train(options((str(tiny_dataset), str(other)), tmp_path / "run", steps=2, val_fraction=0.0, cache_dir=str(cache)))
+    new = set(cache.rglob("*.npy")) - set(before)
+    # The first dataset's files are read as they are, only the second's are computed.
+    assert all(p.stat().st_mtime_ns == m for p, m in before.items())
+    assert len(new) == 2 * len(before) // len(Dataset(tiny_dataset))
+    meta = json.loads((tmp_path / "run" / FINAL / "config.json").read_text())
+    assert meta["dataset"]["episodes"] == len(Dataset(tiny_dataset)) + 2
+    assert meta["dataset"]["path"] == [str(Path(tiny_dataset).resolve()), str(other.resolve())]

@@ -169,3 +169,22 @@ def test_refused_writer_releases_the_dataset(written):
         DatasetWriter(path, camera_sizes=SIZES, collection={"split": "other"})
     with DatasetWriter(path, camera_sizes=SIZES, collection={"split": "train"}) as w:
         assert len(w.episodes) == 3
+
+
+def test_a_union_reads_several_datasets_as_one_in_order(written, tmp_path):
+    from sim_robot.dataset import DatasetUnion
+
+    path, eps = written
+    with DatasetWriter(tmp_path / "more", camera_sizes=SIZES, collection={"split": "train", "takeover": 1}) as w:
+        w.append(_episode(6, 9, "ball"))
+    union = DatasetUnion([path, tmp_path / "more"])
+    assert len(union) == 4 and [e.target for e in union.episodes] == ["cup", "can", "cup", "ball"]
+    assert union.total_steps == 5 + 3 + 4 + 6 and union.locate(12) == (3, 0)
+    assert np.array_equal(union.episode(3).head[:], _episode(6, 9, "ball").head)
+    assert np.array_equal(union.step(1, 2)["action"], eps[1].action[2])
+    assert [c["takeover"] if "takeover" in c else None for c in union.collection["union"]] == [None, 1]
+    assert len(DatasetUnion([path, tmp_path / "more"], limit=2)) == 2
+    with DatasetWriter(tmp_path / "other", camera_sizes={"head": (32, 24), "wrist": (32, 24)}, collection={}) as w:
+        w.append(EpisodeData(**{**_episode(2, 3).__dict__, "wrist": np.zeros((2, 24, 32, 3), np.uint8)}))
+    with pytest.raises(DatasetError, match="camera_sizes"):
+        DatasetUnion([path, tmp_path / "other"])

@@ -1,4 +1,5 @@
 import json
+import re
 
 import pytest
 
@@ -159,3 +160,16 @@ def test_cli_collect_parses(tmp_path):
     assert (args.episodes, args.split, args.workers, args.resolution, args.seed) == (3, "train", 2, "320x240", 0)
     with pytest.raises(SystemExit):
         parser.parse_args(["collect", "--episodes", "3", "--split", "nope", "--out", "x"])
+
+
+@pytest.mark.parametrize("extra, message", [(["--takeover-steps", "15-45"], "must look like 15:45"),
+                                            (["--resolution", "64x48"], "expects (320, 240) frames")])
+def test_cli_collect_refuses_a_takeover_it_cannot_record(tmp_path, extra, message):
+    from dexgrasp_client.errors import InvalidArgument
+    from services.cli.main import build_parser
+
+    args = build_parser().parse_args(["collect", "--episodes", "1", "--split", "train", "--out", str(tmp_path / "d"),
+                                      "--resolution", "320x240", "--takeover", "shipped", *extra])
+    with pytest.raises(InvalidArgument, match=re.escape(message)):
+        args.func(args)
+    assert not (tmp_path / "d").exists(), "nothing recorded"

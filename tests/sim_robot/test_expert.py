@@ -167,3 +167,47 @@ def test_after_closing_on_nothing_the_expert_opens_and_grasps_again(carried):
         assert ok and retried == 1 and steps < 200, "one retry lifts it, inside an evaluation attempt's 200 steps"
     else:  # corrected on the way down: no miss, so nothing to retry
         assert outcomes[0][:3] == outcomes[1][:3] and outcomes[1][0] and outcomes[1][1] == 0
+
+
+def test_taking_over_goes_on_from_the_phase_the_hand_is_in():
+    from sim_robot.expert import GraspPlan, _rot_from_xz, takeover_phases
+
+    top = GraspPlan(kind="top", hover=np.array([0.4, 0, 0.35]), position=np.array([0.4, 0, 0.1]),
+                    rotation=_rot_from_xz(np.array([1.0, 0, 0]), np.array([0, 0, -1.0])),
+                    standoff=np.array([0.4, 0, 0.2]))
+
+    def names(site, closure=0.0):
+        return [name for name, _ in takeover_phases(top, np.array(site), closure)]
+
+    assert names([0.3, 0.1, 0.3]) == ["approach", "descend", "close", "lift"]  # not yet over the object
+    assert names([0.41, 0.01, 0.15]) == ["descend", "close", "lift"]  # on its way down, near the grasp
+    assert names([0.46, 0.0, 0.15]) == ["approach", "descend", "close", "lift"]  # down, but 6 cm beside: rise
+    assert names([0.405, 0.0, 0.1], closure=0.8) == ["close", "lift"]  # closing at the grasp
+    assert names([0.44, 0.0, 0.1], closure=0.95) == ["reopen", "approach", "descend", "close", "lift"]
+    descend = dict(takeover_phases(top, np.array([0.4, 0.0, 0.13]), 0.0))["descend"]
+    assert descend < dict(takeover_phases(top, np.array([0.4, 0.0, 0.19]), 0.0))["descend"], "nearer: shorter"
+
+
+def test_the_expert_takes_over_a_hand_left_beside_the_object_and_grasps():
+    from sim_robot.recorder import GraspOffset
+    from sim_robot.success import hold_test
+
+    em = _one(BOX)
+    # Another policy's 38 steps: the expert's own motion with its grasp pushed 4 cm aside (carried).
+    lead = Expert(em, BOX.name, seed=1, lookahead=False)
+    offset = GraspOffset(em, np.array([0.0, 0.04, 0.0]), carried=True)
+    for _ in range(38):
+        phase = lead.phase
+        em.step(offset.executed(lead.act(), phase))
+    site = em.grasp_site_pose()[0]
+    expert = Expert(em, BOX.name, seed=2, lookahead=False, takeover=True)
+    assert np.linalg.norm(site[:2] - expert.plan.position[:2]) > 0.03, "the hand starts beside the grasp"
+    assert expert.phase == "approach", "beside the object, the expert first rises to its standoff"
+    prev = em.last_action()
+    first = expert.act()
+    assert np.abs(first - prev).max() <= ROBOT.max_speed.max() * ROBOT.control_period + 1e-9, "no jump"
+    em.step(first)
+    while not expert.done:
+        a = expert.act()
+        em.step(a)
+    assert hold_test(em, BOX.name, a, seconds=1.0)[0]

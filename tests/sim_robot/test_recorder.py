@@ -216,3 +216,23 @@ def test_grasp_offset_draw_is_seeded_and_shared():
     kept = [d for d in draws if d is not None]
     assert 0.4 < len(kept) / len(draws) < 0.6 and 0.35 < np.mean([d.carried for d in kept]) < 0.65
     assert (again is None) == (draws[7] is None) and (again is None or again.describe() == draws[7].describe())
+
+
+def test_a_takeover_records_only_the_experts_part_from_where_the_policy_left_the_hand(tmp_path, two):
+    from sim_robot.evaluation import ExpertPolicy, HoldStillPolicy
+
+    # The policy: the expert itself for 20 steps (it moves the hand off home), then the expert takes over.
+    takeover = recorder.Takeover(policy=ExpertPolicy, name="expert", steps=(20, 20))
+    report = _collect(tmp_path / "tk", 2, takeover=takeover)
+    ds, full = Dataset(tmp_path / "tk"), Dataset(two[0])
+    assert report.episodes == 2 and ds.collection["takeover"] == {"policy": "expert", "steps": [20, 20]}
+    for i in range(2):
+        ep, info = ds.episode(i), ds.episodes[i]
+        assert info.extra["takeover_step"] == 20 and info.extra["takeover_phase"] in ("transfer", "approach")
+        assert ep.head.shape[0] == ep.state.shape[0] == info.steps and ep.mask[0].any()
+        # It starts where the hand was after the policy's 20 steps, not at home like a full demonstration.
+        # (The policy's noise draws differ from the full demonstration's, so its step 20 is near, not equal.)
+        home, at_20 = (np.abs(ep.state[0] - full.episode(i).state[t]).max() for t in (0, 20))
+        assert at_20 < 0.1 < home
+    with pytest.raises(ValueError, match="takeover steps"):
+        recorder.Takeover(policy=HoldStillPolicy, name="still", steps=(30, 20))
