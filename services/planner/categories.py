@@ -20,7 +20,9 @@ import numpy as np
 MODEL_PATH = Path(__file__).with_name("data") / "categories.json"
 # Silhouette and place only: dark/bright shares, lightness spread and edge density were tried and dropped, since
 # the unseen lightings change them (zero-shot category accuracy there 37% with them, 41% without; 53% vs 48% on
-# the white table, but grounding under the lightings fell 4 points with them).
+# the white table, but grounding under the lightings fell 4 points with them). Seven surface statistics (colour
+# spreads, a second colour, the top against the middle) were tried again: sharper on seen objects, surer where
+# wrong on unseen ones, completion 88.5 → 85.0 % (docs/planner.md).
 # The profile features (top/bottom row width against the widest row, its spread, the fitted ellipse's overlap,
 # the deepest notch) tell a bottle's neck, a cup's handle and a ball's outline: on the same detections they
 # added 2-3 points zero-shot (unseen objects 53 → 55%, unseen lightings 41 → 44%); with this round's detector,

@@ -97,16 +97,27 @@ class Matcher:
             self._shape_cache[noun] = {s: self.embedder.similarity(noun, SHAPE_THINGS[s]) for s in SHAPE_NAMES}
         return self._shape_cache[noun]
 
-    def category_fit(self, noun: str) -> dict[str, float]:
-        """Similarity of the noun phrase to each category: its closest describing word (a category is as much
-        "food" as its most food-like member)."""
+    def part_fits(self, noun: str) -> dict[str, dict[str, float]]:
+        """Similarity of the noun phrase, and of each of its words on its own, to each category: the category's
+        closest describing word (a category is as much "food" as its most food-like member)."""
         if noun not in self._category_cache:
             # Each word of the phrase on its own too: "edible food drinks" asks for what is food *or* drink.
             parts = [noun, *noun.split()] if " " in noun else [noun]
             self._category_cache[noun] = {
-                c: max(self.embedder.similarity(p, w) for w in _names_and_heads(words) for p in parts)
-                for c, words in self.category_words.items()}
+                p: {c: max(self.embedder.similarity(p, w) for w in _names_and_heads(words))
+                    for c, words in self.category_words.items()} for p in parts}
         return self._category_cache[noun]
+
+    def category_fit(self, noun: str) -> dict[str, float]:
+        """Similarity of the noun phrase to each category: its best over the phrase and its words."""
+        fits = self.part_fits(noun).values()
+        return {c: max(f[c] for f in fits) for c in self.category_words}
+
+    def kinds(self, noun: str) -> set[str]:
+        """The categories the noun phrase names: for the phrase and for each of its words, those within
+        CATEGORY_MARGIN of its best fit — so "edible objects, including food and drinks" names the drinks too,
+        which a margin from the phrase's single best fit (a fruit, for "food") left out."""
+        return {c for f in self.part_fits(noun).values() for c, v in f.items() if v >= max(f.values()) - CATEGORY_MARGIN}
 
     def noun_fit(self, noun: str, obj: SeenObject) -> float:
         """≤ 0: how far the object's likely kinds are from the best fit of the noun (0: it is that kind)."""
@@ -120,9 +131,8 @@ class Matcher:
     def noun_share(self, noun: str, obj: SeenObject) -> float:
         """The probability that the object is of a kind the noun names (kinds within CATEGORY_MARGIN of the best)."""
         if obj.category_probs and self.category_words:
-            fit = self.category_fit(noun)
-            top = max(fit.values())
-            return sum(p for c, p in obj.category_probs.items() if fit.get(c, -1.0) >= top - CATEGORY_MARGIN)
+            kinds = self.kinds(noun)
+            return sum(p for c, p in obj.category_probs.items() if c in kinds)
         return 1.0 if self.noun_fit(noun, obj) >= -SHAPE_MARGIN else 0.0
 
     def confidence(self, request: Request, obj: SeenObject) -> float:

@@ -204,6 +204,19 @@ def test_compound_names_count_as_their_head_noun(embedder):
     assert fit["ball"] < max(fit.values()) - CATEGORY_MARGIN
 
 
+def test_a_phrase_names_what_each_of_its_words_names(embedder):
+    """"Edible objects, including food and drinks" asks for the drinks as well as the food, though "food" alone
+    fits its best category (a fruit) better than "drinks" fits a bottle."""
+    from services.planner.categories import CategoryModel
+    from services.planner.language import Matcher, parse_request
+
+    matcher = Matcher(embedder, dict(CategoryModel.load().words))
+    edible = matcher.kinds(parse_request("Grasp all edible objects, including food and drinks").noun)
+    assert {"bottle", "can", "juice_box", "fruit", "snack_bag", "yogurt"} <= edible
+    assert "bottle" not in matcher.kinds("food") and {"ball", "toy"}.isdisjoint(edible)
+    assert matcher.kinds("bottles") == {"bottle"}
+
+
 def test_a_place_word_holds_over_its_whole_third():
     from services.planner.language import Matcher
 
