@@ -549,7 +549,7 @@ class DatasetUnion(Dataset):
                 if part.manifest[what] != first.manifest[what]:
                     raise DatasetError(f"{part.path}: {what} {part.manifest[what]} differ from {first.path}'s "
                                        f"{first.manifest[what]}: these datasets cannot be trained on together")
-        # Episode i of the union is episode local[i] of part owner[i].
+        # Episode i of the union: (which part, its index in that part).
         self._where = [(k, i) for k, part in enumerate(self.parts) for i in range(len(part))]
         if limit is not None:
             if limit < 1:
