@@ -565,13 +565,9 @@ class DatasetUnion(Dataset):
         self._ends = np.cumsum(np.array([e.steps for e in self.episodes], dtype=np.int64))
         self._open = {}
 
-    @property
-    def paths(self) -> list[Path]:
-        return [p.path for p in self.parts]
-
     def episode(self, i: int) -> Episode:
         if not -len(self) <= i < len(self):
-            raise IndexError(f"union of {self.paths}: {len(self)} episodes, asked for #{i}")
+            raise IndexError(f"union of {[str(p.path) for p in self.parts]}: {len(self)} episodes, asked for #{i}")
         k, local = self._where[i % len(self)]
         return self.parts[k].episode(local)
 
