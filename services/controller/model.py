@@ -24,6 +24,9 @@ TIMESTEP_FREQUENCIES = 256  # sinusoidal features of the diffusion step before i
 MASK_VIT_MLP_RATIO = 4.0
 SUMMARY_MLP_RATIO = 4  # hidden width of the summary token's MLP / hidden
 SUMMARY_MAX_INPUTS = 1 << 16
+MASK_GEOMETRY_DIM = 11
+# Scales a spread or a size of a few tenths of the image to order one, as the centroid and the box are.
+MASK_GEOMETRY_SCALE = 5.0
 
 
 def sinusoidal(positions: torch.Tensor, dim: int, max_period: float = 10000.0) -> torch.Tensor:
@@ -38,6 +41,34 @@ def grid_positions(grid: int, dim: int) -> torch.Tensor:
     """Fixed 2-D sin/cos position features of a grid×grid patch layout: [grid², dim]."""
     ys, xs = torch.meshgrid(torch.arange(grid), torch.arange(grid), indexing="ij")
     return torch.cat([sinusoidal(ys.flatten(), dim // 2), sinusoidal(xs.flatten(), dim - dim // 2)], dim=-1)
+
+
+def mask_geometry(mask: torch.Tensor) -> torch.Tensor:
+    """Target mask [B, 1, S, S] (0..1) → [B, MASK_GEOMETRY_DIM]: present, centroid x/y, spread x/y, their
+    correlation, box x0/x1/y0/y1 (image coordinates in -1..1) and √area; all zero for an empty mask."""
+    m = mask[:, 0].float()
+    size = m.shape[-1]
+    coords = (torch.arange(size, dtype=m.dtype, device=m.device) + 0.5) * (2.0 / size) - 1.0
+    mass = m.sum((1, 2))
+    present = mass > 1e-6
+    safe = mass.clamp_min(1e-6)
+    cols, rows = m.sum(1), m.sum(2)  # [B, S] mass per x, per y
+    cx, cy = (cols * coords).sum(1) / safe, (rows * coords).sum(1) / safe
+    dx, dy = coords[None] - cx[:, None], coords[None] - cy[:, None]
+    sx = ((cols * dx ** 2).sum(1) / safe).sqrt()
+    sy = ((rows * dy ** 2).sum(1) / safe).sqrt()
+    sxy = (m * dy[:, :, None] * dx[:, None, :]).sum((1, 2)) / safe / (sx * sy).clamp_min(1e-6)
+
+    def extent(profile: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        occupied = profile > 1e-3
+        low = torch.where(occupied, coords[None], torch.ones_like(profile)).amin(1)
+        high = torch.where(occupied, coords[None], -torch.ones_like(profile)).amax(1)
+        return low, high
+
+    (x0, x1), (y0, y1) = extent(cols), extent(rows)
+    features = torch.stack([present.to(m.dtype), cx, cy, MASK_GEOMETRY_SCALE * sx, MASK_GEOMETRY_SCALE * sy, sxy,
+                            x0, x1, y0, y1, MASK_GEOMETRY_SCALE * (mass / size ** 2).sqrt()], dim=1)
+    return torch.where(present[:, None], features, torch.zeros_like(features))
 
 
 class MLP(nn.Sequential):
@@ -207,6 +238,13 @@ class ObservationEncoder(nn.Module):
         self.summary_mlp = (nn.Sequential(nn.LayerNorm(flat), MLP(flat, SUMMARY_MLP_RATIO * c, c))
                             if config.summary_token else None)
         # Which stream a token comes from (learned) plus where on its patch grid it is (fixed).
+        # Added to the state token (and the summary token) from a zero start: a checkpoint trained without it
+        # fine-tunes from exactly what it computed.
+        self.geometry_mlp = (MLP(MASK_GEOMETRY_DIM, c, c * (1 + config.summary_token))
+                             if config.mask_geometry else None)
+        if self.geometry_mlp is not None:
+            nn.init.zeros_(self.geometry_mlp[-1].weight)
+            nn.init.zeros_(self.geometry_mlp[-1].bias)
         self.modality = nn.Parameter(torch.zeros(3 + config.summary_token, c))
         nn.init.normal_(self.modality, std=0.02)
         self.register_buffer("head_pos", grid_positions(head.grid, c), persistent=False)
@@ -215,14 +253,19 @@ class ObservationEncoder(nn.Module):
     def forward(self, head_tokens: torch.Tensor, wrist_tokens: torch.Tensor, mask: torch.Tensor,
                 state: torch.Tensor) -> torch.Tensor:
         dtype = self.modality.dtype
-        wrist_tokens, state = wrist_tokens.to(dtype), state.to(dtype)
-        head = torch.cat([head_tokens.to(dtype), self.mask_vit(mask.to(dtype))], dim=-1)
+        wrist_tokens, state, mask = wrist_tokens.to(dtype), state.to(dtype), mask.to(dtype)
+        head = torch.cat([head_tokens.to(dtype), self.mask_vit(mask)], dim=-1)
+        state_token, summary_extra = self.state_mlp(state), 0.0
+        if self.geometry_mlp is not None:
+            geometry = self.geometry_mlp(mask_geometry(mask).to(dtype)).split(self.modality.shape[1], dim=1)
+            state_token = state_token + geometry[0]
+            summary_extra = geometry[-1] if self.summary_mlp is not None else 0.0
         tokens = [self.head_mlp(head) + self.head_pos + self.modality[0],
                   self.wrist_mlp(wrist_tokens) + self.wrist_pos + self.modality[1],
-                  self.state_mlp(state)[:, None] + self.modality[2]]
+                  state_token[:, None] + self.modality[2]]
         if self.summary_mlp is not None:
             flat = torch.cat([head.flatten(1), wrist_tokens.flatten(1), state], dim=1)
-            tokens.append(self.summary_mlp(flat)[:, None] + self.modality[3])
+            tokens.append((self.summary_mlp(flat) + summary_extra)[:, None] + self.modality[3])
         return torch.cat(tokens, dim=1)
 
 

@@ -35,6 +35,9 @@ def _starts_noisy(train_steps: int, steps: int) -> bool:
 # Fields that change only how a trained model is sampled and executed, not its weights or its training target:
 # a checkpoint may be fine-tuned or resumed under other values (one trained before `noise_scale` existed reads 1).
 INFERENCE_FIELDS = ("inference_steps", "noise_scale", "execute_steps")
+# Inputs a fine-tune may add to a checkpoint trained without them: their layers start at zero, so the weights
+# compute what they computed until the new input is learnt.
+ADDABLE_FIELDS = ("mask_geometry",)
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,11 @@ class ControllerConfig:
     # action token). Not in the paper; the CPU presets use it because it made the small DiT learn several times
     # faster from few demonstrations (docs/controller.md).
     summary_token: bool = False
+    # Where the target mask lies, as numbers (services.controller.model.mask_geometry: its centroid, spread and
+    # box on the head image), added to the state and summary tokens. Not in the paper; the failed grasps of the
+    # CPU checkpoints close a few centimetres beside the object, so this gives the policy the object's place
+    # exactly instead of leaving it to be read from 7 × 7 mask patches (docs/controller.md).
+    mask_geometry: bool = False
     # diffusers DDIMScheduler, the paper's table
     train_steps: int = 50
     # 16 is the paper's. More steps track DDIM's reverse path more finely: the shipped `cpu` checkpoint lifted 72

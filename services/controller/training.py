@@ -35,7 +35,7 @@ from .diffusion import immiscible_noise, make_scheduler
 from .feature_cache import FeatureCache
 from .model import ControllerModel
 from .policy import build_model
-from .presets import INFERENCE_FIELDS, ControllerConfig, preset
+from .presets import ADDABLE_FIELDS, INFERENCE_FIELDS, ControllerConfig, preset
 from .table_covers import TableCovers
 from services.features.encoders import Encoder, build_encoder
 
@@ -405,9 +405,13 @@ def _init_from(path: Path, model: ControllerModel, config: ControllerConfig):
     """Load a checkpoint's weights into `model`; returns its normalizer, which the weights were trained with (a
     normalizer refitted to the new data would shift every target they learnt)."""
     meta = ckpt.read_meta(path)
-    if diff := ckpt.config_differences(meta.config, config, ignore=INFERENCE_FIELDS):
+    added = tuple(f for f in ADDABLE_FIELDS if getattr(config, f) and not getattr(meta.config, f))
+    if diff := ckpt.config_differences(meta.config, config, ignore=INFERENCE_FIELDS + added):
         raise FailedPrecondition(f"{path}: cannot start from it, the config differs: {'; '.join(diff)}")
-    ckpt.load_state(model, ckpt.read_weights(path), str(path))
+    weights = ckpt.read_weights(path)
+    if added:  # the config check leaves the added inputs' zero-started layers as the only tensors it lacks
+        weights = {**{k: v for k, v in model.state_dict().items() if k not in weights}, **weights}
+    ckpt.load_state(model, weights, str(path))
     return meta.normalizer
 
 

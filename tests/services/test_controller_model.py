@@ -11,7 +11,7 @@ import torch
 from dexgrasp_client.errors import FailedPrecondition, InvalidArgument
 from services.controller.checkpoint import CONFIG_FILE, WEIGHTS_FILE, flatten_optimizer, unflatten_optimizer
 from services.controller.diffusion import immiscible_noise, initial_noise, make_scheduler, sample
-from services.controller.model import DiT, sinusoidal, TIMESTEP_FREQUENCIES
+from services.controller.model import DiT, mask_geometry, sinusoidal, TIMESTEP_FREQUENCIES
 from services.controller.normalizer import Normalizer
 from services.controller.policy import DiffusionPolicy, PolicyBatch, build_model
 from services.controller.presets import PRESETS, preset
@@ -77,6 +77,34 @@ def test_summary_token_sees_every_patch_where_it_is():
     assert not torch.allclose(moved[0], tokens[0, -1])
     with torch.device("meta"), pytest.raises(ValueError, match="summary_token"):
         build_model(PRESETS["paper"].replace(summary_token=True))  # DINOv2's 1369 × 768 tokens: refused
+
+
+def test_mask_geometry_is_where_the_mask_lies_in_image_coordinates():
+    mask = torch.zeros(2, 1, 100, 100)
+    mask[0, 0, 10:30, 50:90] = 1.0  # rows 10..29, columns 50..89
+    present, cx, cy, sx, sy, sxy, x0, x1, y0, y1, size = mask_geometry(mask)[0].tolist()
+    assert present == 1.0 and sxy == pytest.approx(0.0, abs=1e-6)
+    assert (cx, cy) == (pytest.approx(0.4), pytest.approx(-0.6))
+    assert (x0, x1, y0, y1) == (pytest.approx(0.01), pytest.approx(0.79), pytest.approx(-0.79), pytest.approx(-0.41))
+    assert sx / sy == pytest.approx(2.0, rel=0.01)  # twice as wide as tall
+    assert size == pytest.approx(5.0 * (800 / 100 ** 2) ** 0.5)
+    assert torch.equal(mask_geometry(mask)[1], torch.zeros(11))  # nothing to grasp seen: no place
+
+
+def test_mask_geometry_moves_the_state_token_from_a_zero_start():
+    torch.manual_seed(0)
+    plain, placed = build_model(tiny_config()).eval(), build_model(tiny_config(mask_geometry=True)).eval()
+    own = placed.state_dict()
+    placed.load_state_dict({**own, **plain.state_dict()})
+    spec = plain.head_spec
+    head, wrist = torch.randn(1, spec.num_tokens, spec.token_dim), torch.randn(1, spec.num_tokens, spec.token_dim)
+    mask, state = torch.zeros(1, 1, spec.input_size, spec.input_size), torch.zeros(1, 13)
+    mask[..., 20:40, 30:60] = 1.0
+    assert torch.equal(plain.observation(head, wrist, mask, state), placed.observation(head, wrist, mask, state))
+    torch.nn.init.normal_(placed.observation.geometry_mlp[-1].weight)
+    tokens = placed.observation(head, wrist, mask, state)
+    moved = placed.observation(head, wrist, torch.roll(mask, 8, dims=-1), state)
+    assert not torch.allclose(tokens[0, -2:], moved[0, -2:])  # state and summary tokens see the shift
 
 
 def test_denoising_step_counts_that_would_start_from_too_little_noise_are_refused():

@@ -151,6 +151,14 @@ def test_fine_tuning_starts_from_the_checkpoints_weights_and_normaliser(tiny_dat
                   overrides=sampled))
     config = DiffusionPolicy.from_checkpoint(tmp_path / "resampled" / FINAL).config
     assert (config.noise_scale, config.inference_steps, config.execute_steps) == (0.3, 8, 2)
+    # An added input starts from zero: the fine-tune's weights are the base's plus the new layers.
+    placed = json.dumps({**json.loads(TINY), "mask_geometry": True})
+    train(options(tiny_dataset, tmp_path / "placed", steps=2, lr=1e-9, init_from=str(tmp_path / "base" / FINAL),
+                  overrides=placed))
+    c = load_file(str(tmp_path / "placed" / FINAL / "model.safetensors"))
+    assert all(torch.allclose(a[k], c[k], atol=1e-5) for k in a)
+    assert sorted(set(c) - set(a)) == [k for k in sorted(c) if k.startswith("observation.geometry_mlp.")] != []
+    assert DiffusionPolicy.from_checkpoint(tmp_path / "placed" / FINAL).config.mask_geometry
 
 
 def test_frozen_features_are_computed_once_and_match_the_encoder(tiny_dataset, tmp_path):
