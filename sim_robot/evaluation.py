@@ -197,6 +197,18 @@ class _Approach:
                 "closed_on_nothing": self.closed_on_nothing, "reopened": self.reopened}
 
 
+def _expert_grasp(emulator: "Emulator", target: str) -> str:
+    """How the scripted expert would grasp the target as the episode starts ("top" or "side"; "none" when no
+    grasp fits): a learnt policy's misses differ by kind, and the demonstrations hold the kinds in their own
+    shares (each episode's `grasp` in the dataset manifest)."""
+    from sim_robot.expert import plan_grasp
+
+    try:
+        return plan_grasp(emulator, target).kind
+    except ValueError:
+        return "none"
+
+
 class _EpisodeRun:
     """One episode's emulator, policy and attempt bookkeeping inside a lockstep group."""
 
@@ -208,6 +220,7 @@ class _EpisodeRun:
         self.index, self.spec, self.settings = index, attempt, settings
         sizes = None if settings.resolution is None else {"head": settings.resolution, "wrist": settings.resolution}
         self.em = Emulator(attempt.scene, camera_sizes=sizes, seed=attempt.seed)
+        self.expert_grasp = _expert_grasp(self.em, attempt.target)
         self.policy = factory(attempt.seed)
         unknown = set(self.policy.observes) - set(OBSERVABLE)
         if unknown:
@@ -277,6 +290,7 @@ class _EpisodeRun:
             "background": getattr(scene, "background", None),
             "lighting": getattr(scene, "lighting", None),
             "target": self.spec.target,
+            "expert_grasp": self.expert_grasp,
             "success": bool(self.success),
             "attempts": self.attempts_made,
             "reasons": list(self.reasons),
@@ -327,11 +341,14 @@ def _rates(rows: list[dict[str, Any]], attempts: int) -> dict[str, Any]:
     failed = [a for r in rows for a in r.get("approaches", [])[:r["attempts"] - r["success"]]]
     if failed:
         out["failed_attempts"] = {
-            "count": len(failed),
-            "closest_m_p50": round(float(np.median([a["closest_m"] for a in failed])), 4),
+            "count": len(failed), **_closest_medians(failed),
             "touched_target": round(float(np.mean([a["hand_parts_touching"] > 0 for a in failed])), 3),
             "fingers_closed": round(float(np.mean([a["fingers_closed"] >= 0.5 for a in failed])), 3),
         }
+    lifting = [r["approaches"][r["attempts"] - 1] for r in rows
+               if r["success"] and len(r.get("approaches", [])) >= r["attempts"]]
+    if lifting:
+        out["lifting_attempts"] = {"count": len(lifting), **_closest_medians(lifting)}
     # Attempts whose hand closed on nothing, opened again and (or not) lifted the target in the same attempt.
     tried = [(a, k == r["attempts"] - 1 and r["success"]) for r in rows
              for k, a in enumerate(r.get("approaches", [])) if a.get("closed_on_nothing")]
@@ -341,6 +358,15 @@ def _rates(rows: list[dict[str, Any]], attempts: int) -> dict[str, Any]:
     return out
 
 
+def _closest_medians(approaches: list[dict[str, Any]]) -> dict[str, float]:
+    """Medians of how near the hand came: in all, beside the target (horizontally) and above its centre — a
+    hand that closed too high and one that closed beside the object fail alike but want different cures."""
+    offsets = np.array([a["offset_at_closest_m"] for a in approaches], dtype=np.float64).reshape(-1, 3)
+    return {"closest_m_p50": round(float(np.median([a["closest_m"] for a in approaches])), 4),
+            "beside_m_p50": round(float(np.median(np.linalg.norm(offsets[:, :2], axis=1))), 4),
+            "above_m_p50": round(float(np.median(offsets[:, 2])), 4)}
+
+
 def aggregate(per_episode: list[dict[str, Any]], attempts: int) -> dict[str, Any]:
     """Overall and per-condition success rates; success_at[k] counts successes within k attempts."""
     conditions: dict[str, list[dict[str, Any]]] = {}
@@ -348,6 +374,12 @@ def aggregate(per_episode: list[dict[str, Any]], attempts: int) -> dict[str, Any
         conditions.setdefault(row["condition"], []).append(row)
     out = _rates(per_episode, attempts)
     out["per_condition"] = {c: _rates(rows, attempts) for c, rows in sorted(conditions.items())}
+    kinds: dict[str, list[dict[str, Any]]] = {}
+    for row in per_episode:
+        if "expert_grasp" in row:  # results written before the field existed lack it
+            kinds.setdefault(row["expert_grasp"], []).append(row)
+    if kinds:
+        out["per_expert_grasp"] = {k: _rates(rows, attempts) for k, rows in sorted(kinds.items())}
     return out
 
 

@@ -91,15 +91,24 @@ def _eval_grasp(args: argparse.Namespace) -> int:
     for cond, row in agg["per_condition"].items():
         print(f"  {cond:<28} {row['successes']}/{row['episodes']}  "
               + ", ".join(f"@{k} {v:.1%}" for k, v in row["success_at"].items()))
+    if kinds := agg.get("per_expert_grasp"):
+        print("by the expert's grasp: " + ", ".join(
+            f"{kind} {row['successes']}/{row['episodes']} @1 {row['success_at']['1']:.1%}" for kind, row in kinds.items()))
     if failed := agg.get("failed_attempts"):
+        lifting = agg.get("lifting_attempts")
         print(f"failed attempts: {failed['count']}, palm at {100 * failed['closest_m_p50']:.1f} cm from the target's "
-              f"centre at its closest (median), {failed['touched_target']:.0%} touched it, "
-              f"{failed['fingers_closed']:.0%} closed the fingers")
+              f"centre at its closest (median; {_beside_above(failed)}"
+              + (f", in the lifting attempts {_beside_above(lifting)}" if lifting else "")
+              + f"), {failed['touched_target']:.0%} touched it, {failed['fingers_closed']:.0%} closed the fingers")
     if nothing := agg.get("closed_on_nothing"):
         print(f"closed on nothing in {nothing['count']} attempts: opened again in {nothing['reopened']}, "
               f"then lifted the target in {nothing['lifted_after']}")
     print(f"wrote {out}")
     return 0
+
+
+def _beside_above(medians: dict[str, float]) -> str:
+    return f"{100 * medians['beside_m_p50']:.1f} cm beside it, {100 * medians['above_m_p50']:.1f} cm above"
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -1,6 +1,7 @@
 import json
 import re
 
+import numpy as np
 import pytest
 
 from sim_robot.evaluation import Policy, aggregate, evaluate_grasp, register_policy
@@ -40,11 +41,15 @@ def test_expert_succeeds_first_try():
     row = result["per_episode"][0]
     assert row["success"] and row["attempts"] == 1 and row["sim_time_s"] >= HOLD, row
     assert result["aggregated"]["success_at"] == {"1": 1.0, "2": 1.0, "3": 1.0}
+    # A low box is grasped from the top, and the results say so per kind.
+    assert row["expert_grasp"] == "top" and result["aggregated"]["per_expert_grasp"]["top"]["successes"] == 1
     # The attempt's approach: the palm's grasp site reached the object, fingers closed on it.
     (approach,) = row["approaches"]
     assert approach["closest_m"] < 0.06 and approach["hand_parts_touching"] >= 2, approach
     assert approach["fingers_closed"] >= 0.5, approach
     assert "failed_attempts" not in result["aggregated"]
+    lifting = result["aggregated"]["lifting_attempts"]
+    assert lifting["count"] == 1 and lifting["beside_m_p50"] < 0.03 and abs(lifting["above_m_p50"]) < 0.06, lifting
 
 
 def test_doing_nothing_fails_every_attempt():
@@ -56,6 +61,9 @@ def test_doing_nothing_fails_every_attempt():
     failed = result["aggregated"]["failed_attempts"]
     assert failed["count"] == 4 and failed["touched_target"] == 0.0 and failed["fingers_closed"] == 0.0
     assert failed["closest_m_p50"] > 0.15, failed
+    # The home pose is well above the box: its height and its horizontal distance make up the distance.
+    assert failed["above_m_p50"] > 0.1 and "lifting_attempts" not in result["aggregated"], failed
+    assert np.hypot(failed["beside_m_p50"], failed["above_m_p50"]) == pytest.approx(failed["closest_m_p50"], abs=2e-3)
 
 
 class _Counting(Policy):
@@ -149,6 +157,8 @@ def test_cli_eval_says_why_attempts_failed(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "0/1 episodes succeeded" in printed and "failed attempts: 1," in printed
     assert "0% touched it, 0% closed the fingers" in printed
+    assert re.search(r"\(median; \d+\.\d cm beside it, \d+\.\d cm above\)", printed), printed
+    assert "by the expert's grasp: top 0/1 @1 0.0%" in printed
 
 
 def test_cli_collect_parses(tmp_path):
