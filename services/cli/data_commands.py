@@ -89,11 +89,9 @@ def _eval_grasp(args: argparse.Namespace) -> int:
     print(f"{args.policy}: {agg['successes']}/{agg['episodes']} episodes succeeded ({at})"
           + "".join(f", mean {k} {v:.3f}" for k, v in agg.get("policy_mean", {}).items()))
     for cond, row in agg["per_condition"].items():
-        print(f"  {cond:<28} {row['successes']}/{row['episodes']}  "
-              + ", ".join(f"@{k} {v:.1%}" for k, v in row["success_at"].items()))
+        print(f"  {cond:<28} {_rates_line(row)}")
     if kinds := agg.get("per_expert_grasp"):
-        print("by the expert's grasp: " + ", ".join(
-            f"{kind} {row['successes']}/{row['episodes']} @1 {row['success_at']['1']:.1%}" for kind, row in kinds.items()))
+        print("by the expert's grasp: " + "; ".join(f"{kind} {_rates_line(row)}" for kind, row in kinds.items()))
     if failed := agg.get("failed_attempts"):
         lifting = agg.get("lifting_attempts")
         print(f"failed attempts: {failed['count']}, palm at {100 * failed['closest_m_p50']:.1f} cm from the target's "
@@ -105,6 +103,10 @@ def _eval_grasp(args: argparse.Namespace) -> int:
               f"then lifted the target in {nothing['lifted_after']}")
     print(f"wrote {out}")
     return 0
+
+
+def _rates_line(row: dict) -> str:
+    return f"{row['successes']}/{row['episodes']}  " + ", ".join(f"@{k} {v:.1%}" for k, v in row["success_at"].items())
 
 
 def _beside_above(medians: dict[str, float]) -> str:

@@ -237,7 +237,6 @@ class ObservationEncoder(nn.Module):
         # LayerNorm first: the flattened streams have unrelated scales (descriptors, mask ViT, state).
         self.summary_mlp = (nn.Sequential(nn.LayerNorm(flat), MLP(flat, SUMMARY_MLP_RATIO * c, c))
                             if config.summary_token else None)
-        # Which stream a token comes from (learned) plus where on its patch grid it is (fixed).
         # Added to the state token (and the summary token) from a zero start: a checkpoint trained without it
         # fine-tunes from exactly what it computed.
         self.geometry_mlp = (MLP(MASK_GEOMETRY_DIM, c, c * (1 + config.summary_token))
@@ -245,6 +244,7 @@ class ObservationEncoder(nn.Module):
         if self.geometry_mlp is not None:
             nn.init.zeros_(self.geometry_mlp[-1].weight)
             nn.init.zeros_(self.geometry_mlp[-1].bias)
+        # Which stream a token comes from (learned) plus where on its patch grid it is (fixed).
         self.modality = nn.Parameter(torch.zeros(3 + config.summary_token, c))
         nn.init.normal_(self.modality, std=0.02)
         self.register_buffer("head_pos", grid_positions(head.grid, c), persistent=False)

@@ -61,9 +61,9 @@ class ControllerConfig:
     # faster from few demonstrations (docs/controller.md).
     summary_token: bool = False
     # Where the target mask lies, as numbers (services.controller.model.mask_geometry: its centroid, spread and
-    # box on the head image), added to the state and summary tokens. Not in the paper; the failed grasps of the
-    # CPU checkpoints close a few centimetres beside the object, so this gives the policy the object's place
-    # exactly instead of leaving it to be read from 7 × 7 mask patches (docs/controller.md).
+    # box on the head image), added to the state and summary tokens. Not in the paper, and off: fine-tuned into
+    # the shipped `cpu` weights it lifted 56 of 100 single-unseen objects against their 72 — the misses are the
+    # grasp's height and side grasps, not the object's place (docs/controller.md).
     mask_geometry: bool = False
     # diffusers DDIMScheduler, the paper's table
     train_steps: int = 50

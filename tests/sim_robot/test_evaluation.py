@@ -158,7 +158,7 @@ def test_cli_eval_says_why_attempts_failed(tmp_path, capsys):
     assert "0/1 episodes succeeded" in printed and "failed attempts: 1," in printed
     assert "0% touched it, 0% closed the fingers" in printed
     assert re.search(r"\(median; \d+\.\d cm beside it, \d+\.\d cm above\)", printed), printed
-    assert "by the expert's grasp: top 0/1 @1 0.0%" in printed
+    assert "by the expert's grasp: top 0/1  @1 0.0%" in printed
 
 
 def test_cli_collect_parses(tmp_path):
