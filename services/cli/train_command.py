@@ -80,6 +80,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="start from this checkpoint's weights and normalisation (fine-tuning), e.g. the shipped one")
     p.add_argument("--episodes", type=int, default=d.episodes,
                    help="train on the dataset's first N episodes (0: all), e.g. those an earlier run was trained on")
+    p.add_argument("--balance-grasps", dest="balance_grasps", action="store_true", default=d.balance_grasps,
+                   help="draw samples so that each grasp kind of the manifest (top, side) gives the same share")
     p.add_argument("--table-covers", dest="table_covers", type=float, default=d.table_covers,
                    help="share of the jittered feature variants that show another table cover, laid on the table "
                         "top recorded by `collect --table-masks` (0: off; services/controller/table_covers.py)")

@@ -30,7 +30,7 @@ from dexgrasp_client.errors import FailedPrecondition, InvalidArgument
 
 from . import checkpoint as ckpt
 from .augment import ColorJitter, LightJitter, MaskPerturbation
-from .data import LowDim, action_windows, fingerprint, open_dataset, split_episodes
+from .data import LowDim, action_windows, fingerprint, grasp_balance, open_dataset, split_episodes
 from .diffusion import immiscible_noise, make_scheduler
 from .feature_cache import FeatureCache
 from .model import ControllerModel
@@ -80,6 +80,7 @@ class TrainOptions:
     table_covers: float = 0.0  # share of the jittered cache variants laid with another table cover (0: off)
     light_jitter: float = 0.0  # share of the jittered cache variants shown under another light (0: off)
     mask_perturbation: float = 0.0  # share of the training samples whose mask gets a tracker's errors (0: off)
+    balance_grasps: bool = False  # every grasp kind (top, side) gives the same share of the samples
 
 
 # --------------------------------------------------------------------------------------------- processes
@@ -119,9 +120,14 @@ class BatchSource:
     (colour-jittered here when augmenting)."""
 
     def __init__(self, model: ControllerModel, episodes: list[int], low: LowDim, cache: FeatureCache,
-                 mask_perturbation: MaskPerturbation | None = None) -> None:
+                 mask_perturbation: MaskPerturbation | None = None,
+                 episode_weights: np.ndarray | None = None) -> None:
         self.model, self.episodes, self.low = model, episodes, low
         self.index = low.index()
+        self.row_p = None
+        if episode_weights is not None:
+            w = np.asarray(episode_weights, dtype=np.float64)[self.index[:, 0]]
+            self.row_p = w / w.sum()
         self.windows = [action_windows(a, model.config.horizon) for a in low.actions]
         self.cached = cache.open(episodes)
         self.jitter = ColorJitter()
@@ -130,8 +136,13 @@ class BatchSource:
     def __len__(self) -> int:
         return len(self.index)
 
+    def rows(self, rng: np.random.Generator, count: int) -> np.ndarray:
+        """(count, 2) of (position in `episodes`, t): uniform over steps, or by the episode weights."""
+        return self.index[rng.integers(0, len(self.index), count) if self.row_p is None
+                          else rng.choice(len(self.index), count, p=self.row_p)]
+
     def draw(self, rng: np.random.Generator, count: int, augment: bool) -> dict[str, torch.Tensor]:
-        rows = self.index[rng.integers(0, len(self.index), count)]
+        rows = self.rows(rng, count)
         pos, steps = rows[:, 0], rows[:, 1]
         out = {"state": torch.from_numpy(np.stack([self.low.states[p][t] for p, t in zip(pos, steps)])),
                "actions": torch.from_numpy(np.stack([self.windows[p][t] for p, t in zip(pos, steps)]))}
@@ -271,7 +282,8 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         perturbation = MaskPerturbation(share=opts.mask_perturbation) if opts.mask_perturbation else None
     except ValueError as exc:
         raise InvalidArgument(str(exc)) from None
-    source = BatchSource(model, train_eps, low, cache, perturbation)
+    weights = grasp_balance(dataset, train_eps) if opts.balance_grasps else None
+    source = BatchSource(model, train_eps, low, cache, perturbation, weights)
     val_source = BatchSource(model, val_eps, LowDim.load(dataset, val_eps), cache) if val_eps else None
 
     params = [p for p in model.parameters() if p.requires_grad]

@@ -10,9 +10,11 @@ from sim_robot.dataset import DatasetWriter, EpisodeData
 TINY_SIZE = (32, 24)  # (width, height) of the tiny dataset's frames
 
 
-def write_tiny_dataset(path, episodes: int = 4, steps: int = 12, seed: int = 0, table_masks: bool = False) -> None:
+def write_tiny_dataset(path, episodes: int = 4, steps: int = 12, seed: int = 0, table_masks: bool = False,
+                       grasps: tuple[str, ...] = ()) -> None:
     """Episodes whose actions follow the state smoothly and whose mask marks a moving square; with `table_masks`
-    the bottom half of both cameras' views is a white table top."""
+    the bottom half of both cameras' views is a white table top; `grasps` gives episode e the manifest's grasp
+    kind grasps[e % len(grasps)]."""
     rng = np.random.default_rng(seed)
     w, h = TINY_SIZE
     with DatasetWriter(path, camera_sizes={"head": TINY_SIZE, "wrist": TINY_SIZE}, collection={"test": seed}) as wr:
@@ -37,7 +39,8 @@ def write_tiny_dataset(path, episodes: int = 4, steps: int = 12, seed: int = 0, 
                 head[table], wrist[table] = 237, 237
                 tables = {"head_table": table, "wrist_table": table}
             wr.append(EpisodeData(head=head, wrist=wrist, state=state, action=action, mask=mask, scene={},
-                                  scene_id=f"tiny-{e}", split="test", target="cube", **tables))
+                                  scene_id=f"tiny-{e}", split="test", target="cube", **tables,
+                                  extra={"grasp": grasps[e % len(grasps)]} if grasps else {}))
 
 
 @pytest.fixture(scope="session")

@@ -15,13 +15,14 @@ import torch
 import zarr
 from safetensors.torch import load_file
 
+from dexgrasp_client.errors import InvalidArgument
 from services.controller.augment import LightJitter, MaskPerturbation
-from services.controller.data import action_windows, split_episodes
+from services.controller.data import LowDim, action_windows, grasp_balance, split_episodes
 from services.controller.feature_cache import FeatureCache
 from services.controller.importers import import_paper_zarr
 from services.controller.policy import DiffusionPolicy, PolicyBatch
 from services.controller.table_covers import TableCovers, random_cover
-from services.controller.training import FINAL, LAST, LOG_FILE, TrainOptions, export, train
+from services.controller.training import FINAL, LAST, LOG_FILE, BatchSource, TrainOptions, export, train
 from services.features.encoders import CONV_SMALL, PATCH_DESCRIPTORS, build_encoder, to_pixels
 from sim_robot.dataset import Dataset
 
@@ -208,6 +209,25 @@ def test_training_can_take_the_first_episodes_of_a_grown_dataset(tiny_dataset, t
     train(options(tiny_dataset, tmp_path / "run", steps=2, episodes=3, val_fraction=0.0))
     meta = json.loads((tmp_path / "run" / FINAL / "config.json").read_text())
     assert meta["dataset"]["episodes"] == 3
+
+
+def test_balanced_grasps_draw_each_kind_equally_however_rare(make_tiny_dataset, tmp_path):
+    # One side grasp among four episodes: drawn uniformly it gives a quarter of the samples, balanced a half.
+    path = make_tiny_dataset("grasps", episodes=4, grasps=("side", "top", "top", "top"))
+    dataset = Dataset(path)
+    weights = grasp_balance(dataset, [0, 1, 2, 3])
+    assert weights[0] == pytest.approx(3 * weights[1]) and weights[1] == weights[2] == weights[3]
+
+    class Cache:  # the rows drawn are what is tested, not the features read for them
+        def open(self, episodes):
+            return None
+
+    source = BatchSource(type("M", (), {"config": type("C", (), {"horizon": 4})})(), [0, 1, 2, 3],
+                         LowDim.load(dataset, [0, 1, 2, 3]), Cache(), episode_weights=weights)
+    assert (source.rows(np.random.default_rng(0), 20000)[:, 0] == 0).mean() == pytest.approx(0.5, abs=0.02)
+    train(options(path, tmp_path / "run", steps=2, balance_grasps=True, val_fraction=0.0))
+    with pytest.raises(InvalidArgument, match="episode_000000 has none"):
+        train(options(make_tiny_dataset("no_kinds"), tmp_path / "run2", steps=2, balance_grasps=True))
 
 
 def test_table_covers_change_only_the_table_and_keep_its_shading():
