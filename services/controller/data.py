@@ -64,8 +64,9 @@ def action_windows(actions: np.ndarray, horizon: int) -> np.ndarray:
 
 def grasp_balance(dataset: Dataset, episodes: list[int]) -> np.ndarray:
     """Per-episode sampling weight under which every grasp kind (the manifest's `grasp`: top, side) gives the
-    same share of the training samples, whatever its share of the episodes — the unseen objects need the side
-    grasp more often than the seen ones show it. Weight of one step of episode e: 1 / (kinds · steps of e's kind)."""
+    same share of the training samples, whatever its share of the episodes (unseen objects need the side grasp
+    more often than the seen ones show it; measured, it bought nothing: docs/controller.md). Weight of one step of
+    episode e: 1 / (kinds · steps of e's kind)."""
     kinds = []
     for i in episodes:
         info = dataset.episodes[i]
@@ -75,7 +76,8 @@ def grasp_balance(dataset: Dataset, episodes: list[int]) -> np.ndarray:
                                   f"(recorded by `dexgrasp collect`); episode {info.key} has none")
         kinds.append(str(kind))
     steps = np.array([dataset.episodes[i].steps for i in episodes], dtype=np.float64)
-    per_kind = {k: steps[[j for j, kk in enumerate(kinds) if kk == k]].sum() for k in set(kinds)}
+    kind = np.array(kinds)
+    per_kind = {k: steps[kind == k].sum() for k in set(kinds)}
     return np.array([1.0 / (len(per_kind) * per_kind[k]) for k in kinds])
 
 
