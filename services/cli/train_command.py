@@ -67,6 +67,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cache-dir", dest="cache_dir", default=d.cache_dir, help="feature cache (default OUT/feature_cache)")
     p.add_argument("--aug-variants", dest="aug_variants", type=int, default=d.aug_variants,
                    help="cached feature variants per frame: 1 clean + N-1 colour-jittered")
+    p.add_argument("--aug-seed", dest="aug_seed", type=int, default=d.aug_seed,
+                   help="seed of the cached variants' jitter, covers and lights (default: --seed); runs that "
+                        "differ only in --seed share one cache's variants with the same --aug-seed")
     p.add_argument("--no-immiscible", dest="immiscible", action="store_false", default=True)
     p.add_argument("--loss-weighting", dest="loss_weighting", choices=LOSS_WEIGHTINGS, default=d.loss_weighting,
                    help="ε-MSE weight per diffusion step (services.controller.training.timestep_weights)")

@@ -1,9 +1,10 @@
 """Encoder inputs of a dataset, computed once and memory-mapped for every epoch after.
 
 Layout, `<episode>` being an episode's key, length and a hash of its recorded states:
-`<cache>/<encoder>@<input px>/<dataset recipe>/<episode>.<camera>.v<k>.npy` holds float16 tokens [T, L, D] of a
-frozen encoder's variant k — k = 0 the frames as recorded, k ≥ 1 with the paper's colour jitter (seeded per
-episode, camera and k), so augmentation survives caching; `pixels@<px>/<recipe>/<episode>.<camera>.px.npy` the
+`<cache>/<encoder>@<input px>/<dataset recipe>/<episode>.<camera>.v0.npy` holds float16 tokens [T, L, D] of a
+frozen encoder's frames as recorded, `….v<k>s<seed>.npy` (k ≥ 1) its variant k with the paper's colour jitter
+drawn from the seed (per episode, camera and k), so augmentation survives caching and a run with another seed
+never reads the jitter drawn for another; `pixels@<px>/<recipe>/<episode>.<camera>.px.npy` the
 frames of a camera whose encoder trains, resized to its input as uint8 [T, 3, S, S] (jittered afresh at every
 draw: reading and resizing recorded frames cost ~6× the encoder's own step); and `<episode>.mask<px>.npy` the
 target masks resized to the encoder input, area-averaged to uint8 0..255. With table covers
@@ -72,7 +73,8 @@ class FeatureCache:
         self.mask_dir = Path(root) / f"masks@{self.input_size}"
 
     def token_path(self, episode: int, camera: str, variant: int) -> Path:
-        return self.dirs[camera] / f"{self._stem(episode)}.{camera}.v{variant}.npy"
+        drawn = f"s{self.seed}" if variant else ""
+        return self.dirs[camera] / f"{self._stem(episode)}.{camera}.v{variant}{drawn}.npy"
 
     def pixel_path(self, episode: int, camera: str) -> Path:
         return self.dirs[camera] / f"{self._stem(episode)}.{camera}.px.npy"

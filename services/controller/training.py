@@ -67,6 +67,7 @@ class TrainOptions:
     precision: str = "auto"  # "bf16", "fp32", "auto" (bf16 on CUDA, fp32 on CPU)
     cache_dir: str = ""  # default: <out>/feature_cache
     aug_variants: int = 3  # cached feature variants per frame: 1 clean + (n-1) colour-jittered
+    aug_seed: int | None = None  # draws the cached variants' jitter, covers and lights (None: `seed`)
     immiscible: bool = True
     loss_weighting: str = "uniform"  # or "truncated-snr": see timestep_weights
     loss_weight_cap: float = 20.0
@@ -271,7 +272,8 @@ def train(opts: TrainOptions) -> dict[str, Any]:
                               "--aug-variants ≥ 2")
     try:
         cache = FeatureCache(opts.cache_dir or out / "feature_cache", dataset, encoders,
-                             variants=opts.aug_variants, seed=opts.seed, covers=covers, light=light)
+                             variants=opts.aug_variants, seed=opts.seed if opts.aug_seed is None else opts.aug_seed,
+                             covers=covers, light=light)
     except ValueError as exc:
         raise InvalidArgument(str(exc)) from None
     if proc.main:

@@ -284,6 +284,29 @@ def test_mask_perturbation_is_a_training_option_with_a_checked_share(tiny_datase
         train(options(tiny_dataset, tmp_path / "bad", steps=2, mask_perturbation=1.5))
 
 
+def test_a_cache_shared_by_two_seeds_keeps_each_seeds_jitter(tmp_path, make_tiny_dataset, tiny_dataset):
+    dataset = Dataset(make_tiny_dataset("data", episodes=1))
+    encoder = build_encoder(PATCH_DESCRIPTORS)
+    caches = [FeatureCache(tmp_path / "cache", dataset, {"head": encoder, "wrist": encoder}, variants=2, seed=s)
+              for s in (1, 2)]
+    for cache in caches:
+        cache.build([0], progress=False)
+
+    def tokens(cache, variant):
+        return cache.open([0]).gather("head", np.array([0]), np.array([3]), np.array([variant]))
+
+    clean, first = caches[0].token_path(0, "head", 0), caches[0].token_path(0, "head", 1)
+    assert clean == caches[1].token_path(0, "head", 0)  # the recording's tokens are computed once
+    assert first != caches[1].token_path(0, "head", 1) and first.is_file()
+    assert not torch.allclose(tokens(caches[0], 1).float(), tokens(caches[1], 1).float(), atol=1e-3)
+    # A run sharing another seed's variants on purpose (`--aug-seed`) reads exactly them.
+    again = FeatureCache(tmp_path / "cache", dataset, {"head": encoder, "wrist": encoder}, variants=2, seed=1)
+    assert torch.equal(tokens(again, 1), tokens(caches[0], 1))
+    train(options(tiny_dataset, tmp_path / "run", steps=2, seed=3, aug_seed=5))
+    drawn = {p.name.split(".")[-2] for p in (tmp_path / "run" / "feature_cache").rglob("*.head.v*.npy")}
+    assert drawn == {"v0", "v1s5"}
+
+
 def test_cached_variants_show_table_covers_when_asked(tmp_path, make_tiny_dataset):
     data = make_tiny_dataset("data", episodes=2, table_masks=True)
     dataset = Dataset(data)
