@@ -22,8 +22,8 @@ def test_demo_runs_the_whole_stack_and_grasps_the_prompted_object(tmp_path, free
         env[f"DEXGRASP_{name.upper()}_HTTP_PORT"] = str(free_port())
     proc = subprocess.run([sys.executable, "-m", "services.cli.main", "demo", "--out", str(tmp_path)], cwd=ROOT,
                           env=env, capture_output=True, text=True, timeout=580)
-    summary = json.loads((tmp_path / "summary.json").read_text())
     assert proc.returncode == 0, proc.stdout + proc.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["prompt"] == "grasp the red cup" and summary["task"]["status"] == "succeeded"
     # Not the planner's word alone: the emulator saw the target carried away from where it stood.
     assert summary["target_removed"] and summary["target_moved_m"] >= 0.15
