@@ -286,18 +286,19 @@ def _named_colour(pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                  + LAB_DISTANCE_WEIGHT * colour_distances(rgb))
 
 
-def _colour_clusters(part: np.ndarray, rgb: np.ndarray, min_share: float) -> np.ndarray | None:
-    """The region's pixels in two colour clusters (int image: 0, 1 inside, -1 outside) by 2-means on
+def _colour_clusters(part: np.ndarray, rgb: np.ndarray, min_share: float, k: int = 2) -> np.ndarray | None:
+    """The region's pixels in `k` colour clusters (int image: 0..k-1 inside, -1 outside) by k-means on
     chromaticity (r, g over r+g+b, so a face in shade is the same colour as one in light) with a little
-    lightness (white beside black); None when the two are too alike or one holds less than `min_share`."""
+    lightness (white beside black); None when two of them are too alike or one holds less than `min_share`."""
     pixels = rgb[part].astype(np.float32)
     total = pixels.sum(axis=1, keepdims=True) + 1.0
     feats = np.concatenate([100.0 * pixels[:, :2] / total, 0.08 * pixels.max(axis=1, keepdims=True)], axis=1)
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 0.5)
     cv2.setRNGSeed(0)  # k-means++ draws its first centres: the same image gets the same objects every time
-    _, assign, centres = cv2.kmeans(feats, 2, None, criteria, 2, cv2.KMEANS_PP_CENTERS)
-    share = np.bincount(assign.ravel(), minlength=2) / len(assign)
-    if np.linalg.norm(centres[0] - centres[1]) < SPLIT_SEPARATION or share.min() < min_share:
+    _, assign, centres = cv2.kmeans(feats, k, None, criteria, 2, cv2.KMEANS_PP_CENTERS)
+    share = np.bincount(assign.ravel(), minlength=k) / len(assign)
+    gaps = [np.linalg.norm(centres[i] - centres[j]) for i in range(k) for j in range(i + 1, k)]
+    if min(gaps) < SPLIT_SEPARATION or share.min() < min_share:
         return None
     cluster = np.full(part.shape, -1, dtype=np.int32)
     cluster[part] = assign.ravel()
@@ -316,15 +317,14 @@ def _split_by_colour(part: np.ndarray, rgb: np.ndarray, min_area: float) -> list
     object; pieces too small to be an object go back to their largest neighbour."""
     if np.count_nonzero(part) < 2 * min_area:
         return [part]
-    cluster = _colour_clusters(part, rgb, SPLIT_MIN_SHARE)
-    if cluster is None:
+    for k in (2, 3):
+        # Three objects of three colours that touch leave 2-means one cluster of two apart objects (a purple
+        # carton and a yellow box either side of a blue jar): three clusters, each one coherent piece.
+        pieces = _coherent_pieces(_colour_clusters(part, rgb, SPLIT_MIN_SHARE, k), k)
+        if pieces:
+            break
+    else:
         return [part]
-    pieces = []
-    for k in (0, 1):
-        n, lbl, st, _ = cv2.connectedComponentsWithStats((cluster == k).astype(np.uint8), connectivity=8)
-        if n <= 1 or st[1:, cv2.CC_STAT_AREA].max() < SPLIT_COHERENCE * st[1:, cv2.CC_STAT_AREA].sum():
-            return [part]
-        pieces += [lbl == j for j in range(1, n)]
     big = [p for p in pieces if p.sum() >= min_area]
     if len(big) < 2:
         return [part]
@@ -341,6 +341,20 @@ def _split_by_colour(part: np.ndarray, rgb: np.ndarray, min_area: float) -> list
     if len(opened) < 2 or np.mean([_solidity(b) for b in opened]) < _solidity(part) + SPLIT_CONVEXITY_GAIN:
         return [part]
     return opened
+
+
+def _coherent_pieces(cluster: np.ndarray | None, k: int) -> list[np.ndarray]:
+    """The connected pieces of each of `k` colour clusters; [] when a cluster is scattered over many pieces
+    (its colours interleave: a pattern) or there are no clusters."""
+    if cluster is None:
+        return []
+    pieces = []
+    for c in range(k):
+        n, lbl, st, _ = cv2.connectedComponentsWithStats((cluster == c).astype(np.uint8), connectivity=8)
+        if n <= 1 or st[1:, cv2.CC_STAT_AREA].max() < SPLIT_COHERENCE * st[1:, cv2.CC_STAT_AREA].sum():
+            return []
+        pieces += [lbl == j for j in range(1, n)]
+    return pieces
 
 
 PLACE_BOUNDS = (0.38, 0.62)  # of the objects' spread: left/centre/right and back/middle/front

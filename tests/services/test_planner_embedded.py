@@ -369,3 +369,19 @@ def test_straight_edges_and_corners_tell_boxes_and_balls_apart():
             kind = kinds[obj.category]
             right += sum(p for c, p in match.category_probs.items() if kinds.get(c) == kind) >= 0.4
     assert total == 8 and right >= 6, f"{right} of {total} boxes and balls taken for what they are"
+
+
+def test_colour_split_separates_three_touching_objects_of_three_colours():
+    """A blue jar between a purple carton and a yellow box: 2-means puts the purple and the yellow, far apart, in
+    one cluster; three clusters give each object its own piece."""
+    from services.planner.scene_vision import _split_by_colour
+
+    rgb = np.full((140, 260, 3), 235, dtype=np.uint8)
+    cv2.rectangle(rgb, (20, 20), (80, 120), (170, 60, 150), -1)  # the purple carton, tall
+    cv2.circle(rgb, (120, 90), 40, (40, 70, 200), -1)  # the blue jar, round
+    cv2.rectangle(rgb, (160, 60), (230, 120), (230, 200, 30), -1)  # the yellow box, low
+    part = (rgb != 235).any(axis=2)
+    pieces = _split_by_colour(part, rgb, 400)
+    assert len(pieces) == 3
+    centres = sorted(float(np.nonzero(p)[1].mean()) for p in pieces)
+    assert abs(centres[0] - 50) < 8 and abs(centres[1] - 120) < 8 and abs(centres[2] - 195) < 8, centres
