@@ -154,7 +154,8 @@ def eval_long_horizon(scene, spec: PromptSpec, make_planner: PlannerFactory, use
             try:
                 out = planner.check_completion(spec.prompt, initial, current)
                 items.append({**base, "task": "completion", "step": step, "truth": truth_done, "answer": out.done,
-                              "correct": out.done == truth_done, "latency_ms": out.trace.latency_ms})
+                              "correct": out.done == truth_done, "reasoning": out.reasoning,
+                              "latency_ms": out.trace.latency_ms})
             except DexgraspError as exc:
                 items.append({**base, "task": "completion", "step": step, "truth": truth_done, "error": str(exc),
                               "correct": False})
