@@ -6,7 +6,6 @@ of the real presets (timing does not depend on what the weights are) and 640×48
 
     python benchmarks/bench_controller.py                 # CPU preset: latency, then throughput side by side
     python benchmarks/bench_controller.py --paper-chunks 2 # also the paper preset (random DINOv2 B/14 + L/14)
-    python benchmarks/bench_controller.py --int8           # also the DiT in int8, batched and unbatched
 
 Prints medians (and p99 for latency) and the batched/unbatched throughput ratio. The issue's targets on the
 2-core CPU: p50 ≤ 150 ms, p99 ≤ 250 ms per chunk; throughput with 8 clients ≥ 3× unbatched.
@@ -169,9 +168,6 @@ def main() -> None:
     parser.add_argument("--torch-threads", type=int, default=0, help="inference thread's intra-op threads; 0: default")
     parser.add_argument("--paper-chunks", type=int, default=0, help="also time the paper preset (0: skip)")
     parser.add_argument("--skip-cpu", action="store_true", help="only the paper preset")
-    parser.add_argument("--int8", action="store_true",
-                        help="also serve the DiT's linear layers in int8 (DEXGRASP_CONTROLLER_QUANTIZE=int8), "
-                             "batched and unbatched, each against the float unbatched run")
     args = parser.parse_args()
     if not args.skip_cpu:
         cpu_preset(args)
@@ -199,19 +195,12 @@ def cpu_preset(args: argparse.Namespace) -> None:
     unbatched = throughput(policy, args.clients, args.seconds, args.torch_threads, max_batch=1, max_wait_ms=0.0)
     batched = throughput(policy, args.clients, args.seconds, args.torch_threads, max_batch=args.clients,
                          max_wait_ms=args.max_wait_ms)
-    batched_name = f"batched (max_batch={args.clients}, max_wait {args.max_wait_ms:g} ms)"
-    rows = [("unbatched (max_batch=1)", unbatched), (batched_name, batched)]
-    if args.int8:
-        policy.quantize_int8()
-        rows += [("unbatched, int8", throughput(policy, args.clients, args.seconds, args.torch_threads, max_batch=1,
-                                                max_wait_ms=0.0)),
-                 (f"{batched_name}, int8", throughput(policy, args.clients, args.seconds, args.torch_threads,
-                                                      max_batch=args.clients, max_wait_ms=args.max_wait_ms))]
-    for name, row in rows:
+    for name, row in (("unbatched (max_batch=1)", unbatched), (f"batched (max_batch={args.clients}, max_wait "
+                                                               f"{args.max_wait_ms:g} ms)", batched)):
         print(f"throughput, {args.clients} clients, {name}: {row['chunks_per_s']:.2f} chunks/s "
               f"({row['chunks']} chunks, mean batch {row['mean_batch']:.2f}, per-request p50 "
-              f"{row['latency_p50_ms']:.0f} ms); {row['chunks_per_s'] / unbatched['chunks_per_s']:.2f}× the "
-              "float unbatched run")
+              f"{row['latency_p50_ms']:.0f} ms)")
+    print(f"batched / unbatched throughput: {batched['chunks_per_s'] / unbatched['chunks_per_s']:.2f}×")
 
 
 if __name__ == "__main__":

@@ -8,8 +8,6 @@ serving layer owns threading and batching.
 
 from __future__ import annotations
 
-import warnings
-
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -112,22 +110,6 @@ class DiffusionPolicy:
                                    joint_names=self.joint_names, model_id=self.model_id, dataset=dataset or {},
                                    training=training or {}, encoder_input_size=self.model.head_spec.input_size)
         return ckpt.save(path, self.model.state_dict(), meta)
-
-    def quantize_int8(self) -> None:
-        """Runs the DiT's linear layers in int8 (weights quantized once, activations per call), on a CPU: they
-        are what the denoising steps repeat, and a batch of chunks is bound by their matrix products. The
-        observation encoder, run once per chunk, stays in float. The model id says so (`…+int8`), as the
-        chunks are not those of the float weights."""
-        if self.device.type != "cpu":
-            raise InvalidArgument(f"int8 quantization runs on a CPU; this policy is on {self.device}")
-        with warnings.catch_warnings():
-            # torch.ao's eager quantization is deprecated in favour of torchao's, which needs torch.compile to be
-            # fast on a CPU; the pinned torch keeps the eager one.
-            warnings.simplefilter("ignore", DeprecationWarning)
-            warnings.filterwarnings("ignore", message="torch.quantize_per_tensor")
-            self.model.dit = torch.ao.quantization.quantize_dynamic(self.model.dit, {torch.nn.Linear},
-                                                                    dtype=torch.qint8)
-        self.model_id = f"{self.model_id}+int8"
 
     # ------------------------------------------------------------------------------------------ describing
     def info(self) -> PolicyInfo:

@@ -40,8 +40,6 @@ def load_policy(settings: Settings):
                                   ("inference_steps", settings.inference_steps)) if v is not None}
     if sampling:
         policy.config = policy.config.replace(**sampling)  # checked like a preset's
-    if settings.quantize == "int8":
-        policy.quantize_int8()
     return policy
 
 

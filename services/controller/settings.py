@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import ClassVar, Literal
+from typing import ClassVar
 
 from pydantic import SecretStr, field_validator
 
@@ -32,9 +32,6 @@ class ControllerSettings(ServiceSettings):
     # Intra-op threads of the inference worker; 0: torch's default (one per core). On a CPU shared with other
     # busy processes, 1 avoids OpenMP threads spinning against each other (see benchmarks/bench_controller.py).
     torch_threads: int = 0
-    # "int8": the DiT's linear layers in int8 on a CPU (DiffusionPolicy.quantize_int8) — faster in batches,
-    # slower alone (README, controller figures); "none": the checkpoint's float weights as trained.
-    quantize: Literal["none", "int8"] = "none"
 
     @field_validator("features")
     @classmethod

@@ -308,23 +308,3 @@ def test_settings_are_validated(checkpoint):
     settings = controller_service.Settings()
     assert (settings.grpc_port, settings.http_port) == (50055, 8055)
     assert settings.checkpoint.name == "sim-default"
-
-
-def test_an_int8_controller_samples_near_the_float_chunk_and_says_it_is_int8():
-    """The shipped weights with the DiT's linear layers in int8: the model id tells clients, and a chunk stays
-    near the float model's for the same seed (same starting noise) — nearer than another seed's chunk."""
-    exact, int8 = (controller_service.build_core(controller_service.Settings(
-        grpc_port=0, http_port=0, max_batch=1, max_wait_ms=0.0, torch_threads=1, quantize=q)) for q in ("none", "int8"))
-    try:
-        assert int8.describe().model_id == exact.describe().model_id + "+int8"
-        w, h = exact.describe().image_sizes["head"]
-        rng = np.random.default_rng(0)
-        obs = _observation(head=rng.integers(0, 256, (h, w, 3), dtype=np.uint8),
-                           wrist=rng.integers(0, 256, (h, w, 3), dtype=np.uint8))
-        a, b, other = (core.predict(obs, _mask(w, h), seed=s).actions for core, s in ((exact, 1), (int8, 1), (exact, 2)))
-        assert np.abs(a - b).mean() < 0.5 * np.abs(a - other).mean(), (np.abs(a - b).mean(), np.abs(a - other).mean())
-    finally:
-        exact.close()
-        int8.close()
-    with pytest.raises(ValidationError, match="quantize"):
-        controller_service.Settings(quantize="fp16")
