@@ -36,7 +36,8 @@ class EmbeddedBackend:
         categories = CategoryModel.load() if MODEL_PATH.is_file() else None
         self.vision = SceneVision(workspace, background, categories)
         self.embedder = embedder or Embedder()
-        self.matcher = Matcher(self.embedder, dict(categories.words) if categories else {})
+        self.matcher = (Matcher(self.embedder, dict(categories.words), dict(categories.members)) if categories
+                        else Matcher(self.embedder))
         self.model = f"scene-vision+{self.embedder.name}"
 
     # ---------------------------------------------------------------------------------------------- helpers
@@ -148,7 +149,8 @@ class EmbeddedBackend:
             left = self._target_left(request, self._seen(initial_head), current)
         done = not left
         if done:
-            reasoning = f"No {request.describe()} remains on the table"
+            reasoning = (f"No {request.what()} left on the table" if request.every
+                         else f"The {request.what()} is no longer on the table")
         else:
             reasoning = f"Still on the table: {'; '.join(o.phrase() for o in left)}"
         return Answer(Judgement(done, reasoning), f"{reasoning}: {done}.")

@@ -40,11 +40,13 @@ def collect(count: int, seed: int):
                 feats.append(obj.features)
                 labels.append(by_name[best].category)
                 groups.append(k)
-    words: dict[str, set[str]] = {}
+    members: dict[str, dict[str, set[str]]] = {}  # category → noun → words
     for o in library.seen_objects():
         noun = o.description.split(" ", 1)[-1]  # drop the colour word
-        words.setdefault(o.category, set()).update([noun, o.category.replace("_", " "), *o.attributes])
-    return np.array(feats), labels, np.array(groups), {c: ", ".join(sorted(w)) for c, w in words.items()}
+        members.setdefault(o.category, {}).setdefault(noun, set()).update(
+            [noun, o.category.replace("_", " "), *o.attributes])
+    return np.array(feats), labels, np.array(groups), {
+        c: [", ".join(sorted(w)) for _, w in sorted(nouns.items())] for c, nouns in members.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,17 +55,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=str(MODEL_PATH))
     args = p.parse_args(argv)
-    x, names, groups, words = collect(args.scenes, args.seed)
+    x, names, groups, members = collect(args.scenes, args.seed)
+    words = {c: ", ".join(sorted({w.strip() for m in ms for w in m.split(",")})) for c, ms in members.items()}
     categories = tuple(sorted(set(names)))
     y = np.array([categories.index(n) for n in names])
     train = groups < int(0.75 * args.scenes)
     mean, scale, w = fit_softmax(x[train], y[train], len(categories))
-    probe = CategoryModel(categories, words, mean, scale, w, {})
+    probe = CategoryModel(categories, words, members, mean, scale, w, {})
     held = float((probe.probabilities(x[~train]).argmax(1) == y[~train]).mean())
     mean, scale, w = fit_softmax(x, y, len(categories))
-    model = CategoryModel(categories, words, mean, scale, w, {})
+    model = CategoryModel(categories, words, members, mean, scale, w, {})
     fitted = float((model.probabilities(x).argmax(1) == y).mean())
-    model = CategoryModel(categories, words, mean, scale, w,
+    model = CategoryModel(categories, words, members, mean, scale, w,
                           {"fit": round(fitted, 4), "held_out_seen_scenes": round(held, 4), "detections": len(y)})
     with open(args.out, "w") as f:
         f.write(model.to_json() + "\n")

@@ -48,8 +48,10 @@ PLACE_SPAN_Y = {"front": (PLACE_BOUNDS[1], 1.0), "back": (0.0, PLACE_BOUNDS[0])}
 # per unit of the spread outside its span, so a place word all but rules out objects elsewhere (the eval's
 # "on the left" means the left third); the noun's fit, the least reliable cue, counts SHAPE_WEIGHT. Tuned on
 # seed-7 scenes of the unseen splits (grounding 78.5 → 81.1% there with spans instead of distances to a point).
+# SHAPE_WEIGHT 6 → 4 once the category model had the outline's corners: its wrong guesses on unseen shapes were
+# outvoting the named colour (seeds 7/8: +3.3 points over six sets; seeds 0-2: no set lost, lightings +1.1/+2.2).
 PLACE_WEIGHT = 25.0
-SHAPE_WEIGHT = 6.0
+SHAPE_WEIGHT = 4.0
 
 
 @dataclass(frozen=True)
@@ -65,8 +67,11 @@ class Request:
     def describe(self) -> str:
         if self.everything:
             return "every object on the table"
-        what = " ".join([*sorted(self.colours), self.noun or "objects"])
-        return f"all {what}" if self.every else what
+        return f"all {self.what()}" if self.every else self.what()
+
+    def what(self) -> str:
+        """The things asked for, without "all": "red objects", "bottles", "blue yogurt", "objects"."""
+        return " ".join([*sorted(self.colours), self.noun or "objects"])
 
 
 def parse_request(text: str) -> Request:
@@ -88,8 +93,11 @@ class Matcher:
     embedder: Embedder
     # category → words describing its seen members (categories.CategoryModel.words); empty: shape classes only
     category_words: dict[str, str] = field(default_factory=dict)
+    # category → the words describing each of its seen members (categories.CategoryModel.members)
+    category_members: dict[str, list[str]] = field(default_factory=dict)
     _shape_cache: dict[str, dict[str, float]] = field(default_factory=dict)
-    _category_cache: dict[str, dict[str, float]] = field(default_factory=dict)
+    _category_cache: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
+    _share_cache: dict[str, dict[str, float]] = field(default_factory=dict)
 
     def shape_fit(self, noun: str) -> dict[str, float]:
         """Similarity of the noun phrase to what each shape class usually is."""
@@ -102,10 +110,9 @@ class Matcher:
         closest describing word (a category is as much "food" as its most food-like member)."""
         if noun not in self._category_cache:
             # Each word of the phrase on its own too: "edible food drinks" asks for what is food *or* drink.
-            parts = [noun, *noun.split()] if " " in noun else [noun]
             self._category_cache[noun] = {
                 p: {c: max(self.embedder.similarity(p, w) for w in _names_and_heads(words))
-                    for c, words in self.category_words.items()} for p in parts}
+                    for c, words in self.category_words.items()} for p in _parts(noun)}
         return self._category_cache[noun]
 
     def category_fit(self, noun: str) -> dict[str, float]:
@@ -113,11 +120,27 @@ class Matcher:
         fits = self.part_fits(noun).values()
         return {c: max(f[c] for f in fits) for c in self.category_words}
 
+    def shares(self, noun: str) -> dict[str, float]:
+        """Of each category's seen members, the share the noun phrase names: a member is named by the phrase or
+        one of its words when its closest describing word is within CATEGORY_MARGIN of the best member's. So
+        "food" names all fruit but a third of the boxes (the tea box, not the tissue or medicine box), and
+        "edible objects, including food and drinks" names the drinks too. Without members (a model file that
+        lists none), each category is one member described by all its words."""
+        if noun not in self._share_cache:
+            members = self.category_members or {c: [w] for c, w in self.category_words.items()}
+            named = {c: np.zeros(len(m), dtype=bool) for c, m in members.items()}
+            for part in _parts(noun):
+                fits = {c: np.array([max(self.embedder.similarity(part, w) for w in _names_and_heads(words))
+                                     for words in m]) for c, m in members.items()}
+                top = max(f.max() for f in fits.values())
+                for c, f in fits.items():
+                    named[c] |= f >= top - CATEGORY_MARGIN
+            self._share_cache[noun] = {c: float(n.mean()) for c, n in named.items()}
+        return self._share_cache[noun]
+
     def kinds(self, noun: str) -> set[str]:
-        """The categories the noun phrase names: for the phrase and for each of its words, those within
-        CATEGORY_MARGIN of its best fit — so "edible objects, including food and drinks" names the drinks too,
-        which a margin from the phrase's single best fit (a fruit, for "food") left out."""
-        return {c for f in self.part_fits(noun).values() for c, v in f.items() if v >= max(f.values()) - CATEGORY_MARGIN}
+        """The categories the noun phrase names at least one seen member of."""
+        return {c for c, share in self.shares(noun).items() if share > 0}
 
     def noun_fit(self, noun: str, obj: SeenObject) -> float:
         """≤ 0: how far the object's likely kinds are from the best fit of the noun (0: it is that kind)."""
@@ -129,10 +152,11 @@ class Matcher:
         return fit[obj.shape] - max(fit.values())
 
     def noun_share(self, noun: str, obj: SeenObject) -> float:
-        """The probability that the object is of a kind the noun names (kinds within CATEGORY_MARGIN of the best)."""
+        """The probability that the object is a thing the noun names: its category probabilities weighted by the
+        share of each category's seen members the noun names (`shares`)."""
         if obj.category_probs and self.category_words:
-            kinds = self.kinds(noun)
-            return sum(p for c, p in obj.category_probs.items() if c in kinds)
+            shares = self.shares(noun)
+            return sum(p * shares.get(c, 0.0) for c, p in obj.category_probs.items())
         return 1.0 if self.noun_fit(noun, obj) >= -SHAPE_MARGIN else 0.0
 
     def confidence(self, request: Request, obj: SeenObject) -> float:
@@ -184,6 +208,10 @@ def _names_and_heads(words: str) -> set[str]:
     a cup (English compounds end in their head)."""
     names = {w.strip() for w in words.split(",") if w.strip()}
     return names | {n.split()[-1] for n in names}
+
+
+def _parts(noun: str) -> list[str]:
+    return [noun, *noun.split()] if " " in noun else [noun]
 
 
 def _outside(value: float, span: tuple[float, float]) -> float:

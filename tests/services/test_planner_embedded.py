@@ -58,7 +58,8 @@ def test_completion_follows_what_is_left_on_the_table(make_planner):
         empty = evaluation._empty_table(emu)
         planner = make_planner(empty)
         assert planner.check_completion("Clear the table", full, full).done is False
-        assert planner.check_completion("Clear the table", full, empty).done is True
+        done = planner.check_completion("Clear the table", full, empty)
+        assert done.done is True and done.reasoning == "No objects left on the table"
         proposal = planner.propose("Clear the table", full, full)
         box = planner.ground(proposal.instruction, full).box
         truth = evaluation._truth_boxes(emu)
@@ -145,7 +146,7 @@ def test_category_model_is_fitted_on_the_seen_objects_only():
     x = np.vstack([rng.normal(0, 1, (40, 2)), rng.normal(4, 1, (40, 2))])
     y = np.repeat([0, 1], 40)
     mean, scale, w = fit_softmax(x, y, 2)
-    fitted = CategoryModel(("a", "b"), {}, mean, scale, w, {})
+    fitted = CategoryModel(("a", "b"), {}, {}, mean, scale, w, {})
     assert (fitted.probabilities(x).argmax(1) == y).mean() > 0.95
 
 
@@ -215,6 +216,23 @@ def test_a_phrase_names_what_each_of_its_words_names(embedder):
     assert {"bottle", "can", "juice_box", "fruit", "snack_bag", "yogurt"} <= edible
     assert "bottle" not in matcher.kinds("food") and {"ball", "toy"}.isdisjoint(edible)
     assert matcher.kinds("bottles") == {"bottle"}
+
+
+def test_a_noun_names_the_share_of_a_category_its_seen_members_are(embedder):
+    """"Food" names the tea box but not the tissue or medicine box: an object surely a box is a third likely to
+    be food, too little for "all food", while a juice box or a fruit is food whatever its kind's other words."""
+    from services.planner.categories import CategoryModel
+    from services.planner.language import NOUN_SHARE, Matcher
+
+    model = CategoryModel.load()
+    matcher = Matcher(embedder, dict(model.words), dict(model.members))
+    shares = matcher.shares("food")
+    assert shares["box"] == pytest.approx(1 / 3)
+    assert shares["fruit"] == shares["juice_box"] == 1.0 and shares["ball"] == shares["cup"] == 0.0
+    box, juice_box = _seen(0.5), _seen(0.5)
+    box.category_probs, juice_box.category_probs = {"box": 1.0}, {"juice_box": 0.9, "box": 0.1}
+    assert matcher.noun_share("food", box) < NOUN_SHARE <= matcher.noun_share("food", juice_box)
+    assert matcher.shares("boxes")["box"] == 1.0
 
 
 def test_a_place_word_holds_over_its_whole_third():
