@@ -197,7 +197,15 @@ class _Approach:
                 "closed_on_nothing": self.closed_on_nothing, "reopened": self.reopened}
 
 
-def _expert_grasp(emulator: "Emulator", target: str) -> str:
+def lifted(emulator: "Emulator", target: str) -> bool:
+    """Whether the target is off the table and up by the success test's lift height."""
+    from sim_robot.success import LIFT_HEIGHT
+
+    truth = emulator.ground_truth()[target]
+    return truth.bottom_height >= LIFT_HEIGHT and not truth.on_table
+
+
+def expert_grasp(emulator: "Emulator", target: str) -> str:
     """How the scripted expert would grasp the target as the episode starts ("top" or "side"; "none" when no
     grasp fits): a learnt policy's misses differ by kind, and the demonstrations hold the kinds in their own
     shares (each episode's `grasp` in the dataset manifest)."""
@@ -214,18 +222,16 @@ class _EpisodeRun:
 
     def __init__(self, index: int, attempt: Any, factory: PolicyFactory, settings: EvalSettings) -> None:
         from sim_robot.emulator import Emulator
-        from sim_robot.success import LIFT_HEIGHT
 
         t0 = time.perf_counter()
         self.index, self.spec, self.settings = index, attempt, settings
         sizes = None if settings.resolution is None else {"head": settings.resolution, "wrist": settings.resolution}
         self.em = Emulator(attempt.scene, camera_sizes=sizes, seed=attempt.seed)
-        self.expert_grasp = _expert_grasp(self.em, attempt.target)
+        self.expert_grasp = expert_grasp(self.em, attempt.target)
         self.policy = factory(attempt.seed)
         unknown = set(self.policy.observes) - set(OBSERVABLE)
         if unknown:
             raise ValueError(f"policy observes {sorted(unknown)}; observable: {OBSERVABLE}")
-        self.lift_height = LIFT_HEIGHT
         self.attempts_made = 0
         self.sim_time = 0.0
         self.success = False
@@ -255,9 +261,7 @@ class _EpisodeRun:
         self.approach.update(self.em, self.spec.target)
         done = self.policy.done
         if done is None:
-            truth = self.em.ground_truth()[self.spec.target]
-            up = truth.bottom_height >= self.lift_height and not truth.on_table
-            self.lifted_for = self.lifted_for + 1 if up else 0
+            self.lifted_for = self.lifted_for + 1 if lifted(self.em, self.spec.target) else 0
             done = self.lifted_for >= LIFT_SETTLE_STEPS
         if done or self.steps >= self.settings.max_steps:
             self._judge()

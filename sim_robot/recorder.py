@@ -34,6 +34,7 @@ EXPERT_NAME = "scripted-expert-v3"  # recorded in the manifest: a changed expert
 EXPERT_NAME_NO_LOOKAHEAD = f"{EXPERT_NAME}-no-lookahead"
 MAX_WORKER_CRASHES = 3  # recording workers that may die (and be replaced) in one collection
 MAX_FAILURE_RATIO = 1.0  # give up once failures exceed this times the episodes asked for (plus a margin)
+MAX_POLICY_FAILURE_RATIO = 9.0  # the same for a policy driving whole attempts: one success in ten is still data
 _FAILURE_MARGIN = 20
 
 
@@ -229,11 +230,17 @@ class Takeover:
     never reach — the data-aggregation idea of DAgger (Ross et al. 2011), labelled by the privileged expert.
 
     `policy` is a `sim_robot.evaluation` policy factory (seed -> Policy, picklable for spawned workers), `name`
-    what the manifest records of it; the hand-over step is drawn per attempt from `steps` (inclusive)."""
+    what the manifest records of it; the hand-over step is drawn per attempt from `steps` (inclusive).
+
+    With `alone` the expert never takes over: the policy drives the whole attempt (until the target is up and
+    settled, or `steps[1]` steps, the evaluation's rule) and the attempt is kept, all of it, when the policy
+    lifted and held the target — the policy's own successes, to fine-tune it on (self-imitation: behaviour
+    cloning of a policy's filtered rollouts)."""
 
     policy: Any
     name: str
     steps: tuple[int, int] = DEFAULT_TAKEOVER_STEPS
+    alone: bool = False
 
     def __post_init__(self) -> None:
         lo, hi = self.steps
@@ -241,7 +248,7 @@ class Takeover:
             raise ValueError(f"takeover steps must satisfy 1 <= first <= last, got {lo}:{hi}")
 
     def describe(self) -> dict[str, Any]:
-        return {"policy": self.name, "steps": list(self.steps)}
+        return {"policy": self.name, "steps": list(self.steps), **({"alone": True} if self.alone else {})}
 
     def step(self, seed: int) -> int:
         return int(np.random.default_rng(derive_seed(seed, 4)).integers(self.steps[0], self.steps[1] + 1))
@@ -285,13 +292,16 @@ def record_attempt(
         # or more) never pay for it.
         states, actions, executed = [], [], []
         start = 0  # the first step recorded: the expert's first
+        alone = takeover is not None and takeover.alone
+        expert = offset = None
         if takeover is not None:
-            from sim_robot.evaluation import observe
+            from sim_robot.evaluation import LIFT_SETTLE_STEPS, expert_grasp, lifted, observe
 
+            kind = expert_grasp(em, attempt.target)  # before the policy moves anything
             start = takeover.step(attempt.seed)
             policy = takeover.policy(attempt.seed)
             policy.reset(em, attempt.target)
-            started_at = em.sim_time
+            started_at, up = em.sim_time, 0
             try:
                 for _ in range(start):
                     states.append(em.state())
@@ -299,25 +309,30 @@ def record_attempt(
                                               dtype=np.float64))
                     executed.append(actions[-1])
                     em.step(actions[-1])
+                    up = up + 1 if alone and lifted(em, attempt.target) else 0
+                    if up >= LIFT_SETTLE_STEPS:
+                        break
             finally:
                 policy.close()
-            summary["takeover_step"] = start
-        expert = Expert(em, attempt.target, seed=attempt.seed, lookahead=lookahead,
-                        retries=1 if grasp_offsets > 0 else 0, takeover=takeover is not None)
-        if takeover is not None:
-            summary["takeover_phase"] = expert.phase
-        noise = ExecutionNoise(execution_noise, derive_seed(attempt.seed, 2), noise_phases)
-        offset = GraspOffset.draw(em, derive_seed(attempt.seed, 3), grasp_offsets)
-        while not expert.done:
-            states.append(em.state())
-            phase = expert.phase
-            a = expert.act()
-            actions.append(a)
-            executed.append(noise.executed(a if offset is None else offset.executed(a, phase), phase))
-            em.step(executed[-1])
+            summary["takeover_step"] = start = 0 if alone else start
+        if not alone:
+            expert = Expert(em, attempt.target, seed=attempt.seed, lookahead=lookahead,
+                            retries=1 if grasp_offsets > 0 else 0, takeover=takeover is not None)
+            kind = expert.plan.kind
+            if takeover is not None:
+                summary["takeover_phase"] = expert.phase
+            noise = ExecutionNoise(execution_noise, derive_seed(attempt.seed, 2), noise_phases)
+            offset = GraspOffset.draw(em, derive_seed(attempt.seed, 3), grasp_offsets)
+            while not expert.done:
+                states.append(em.state())
+                phase = expert.phase
+                a = expert.act()
+                actions.append(a)
+                executed.append(noise.executed(a if offset is None else offset.executed(a, phase), phase))
+                em.step(executed[-1])
         ok, reason = hold_test(em, attempt.target, actions[-1], seconds=hold_seconds)
-        summary.update(success=ok, reason=reason, steps=len(actions), grasp=expert.plan.kind,
-                       retried=expert.retried, **({"grasp_offset": offset.describe()} if offset else {}))
+        summary.update(success=ok, reason=reason, steps=len(actions), grasp=kind,
+                       retried=bool(expert and expert.retried), **({"grasp_offset": offset.describe()} if offset else {}))
         if ok and staged is not None:
             # Pass 2: replay the same actions from the same reset with rendering. MuJoCo is deterministic,
             # so this is the kept rollout; the state check proves it.
@@ -343,11 +358,12 @@ def record_attempt(
                 action=np.stack(actions[start:]),
                 mask=np.stack(masks), scene=attempt.scene.model_dump(mode="json"), scene_id=scene_id, split=split,
                 target=attempt.target, success=True,
-                extra={"attempt": attempt.index, "seed": attempt.seed, "grasp": expert.plan.kind,
-                       "strategy": asdict(expert.strategy),  # which of the expert's grasps its look-ahead took
+                extra={"attempt": attempt.index, "seed": attempt.seed, "grasp": kind,
+                       # which of the expert's grasps its look-ahead took
+                       **({"strategy": asdict(expert.strategy)} if expert else {}),
                        **({"retried": expert.retried} if grasp_offsets > 0 else {}),
                        **({"grasp_offset": offset.describe()} if offset else {}),
-                       **({k: summary[k] for k in ("takeover_step", "takeover_phase")} if takeover else {})},
+                       **{k: summary[k] for k in ("takeover_step", "takeover_phase") if k in summary}},
                 **({f"{c}_table": np.stack(m) for c, m in tables.items()} if table_masks else {}),
             )
             if data.camera_sizes != sizes:
@@ -424,6 +440,9 @@ def collect(
     if grasp_offsets:
         collection["grasp_offsets"] = float(grasp_offsets)
     if takeover is not None:
+        if takeover.alone and (execution_noise or grasp_offsets):
+            raise ValueError("a policy driving whole attempts (takeover alone) records its own actions: execution "
+                             "noise and grasp offsets apply to the expert's")
         collection["takeover"] = takeover.describe()
     t0 = time.perf_counter()
     writer = DatasetWriter(out_dir, camera_sizes={"head": resolution, "wrist": resolution}, collection=collection)
@@ -434,7 +453,9 @@ def collect(
         if done != set(range(next_k)):
             raise RuntimeError(f"{out_dir}: recorded attempts are not a prefix 0..{next_k - 1}: the manifest was "
                                "edited or written by another tool")
-        max_failures = int(MAX_FAILURE_RATIO * episodes) + _FAILURE_MARGIN
+        # A learnt policy driving alone fails as often as it fails: only a broken expert is worth stopping for.
+        ratio = MAX_POLICY_FAILURE_RATIO if takeover is not None and takeover.alone else MAX_FAILURE_RATIO
+        max_failures = int(ratio * episodes) + _FAILURE_MARGIN
         from tqdm import tqdm
 
         bar = tqdm(total=episodes, initial=min(start_eps, episodes), desc="collect", unit="demo",

@@ -36,17 +36,20 @@ def _takeover(checkpoint: str, steps: str, resolution: tuple[int, int], workers:
     from services.controller.eval_policy import ControllerPolicyFactory
     from sim_robot.recorder import Takeover
 
+    from sim_robot.evaluation import DEFAULT_MAX_STEPS
+
+    alone = steps == "all"
     try:
-        first, last = (int(v) for v in steps.split(":"))
+        first, last = (DEFAULT_MAX_STEPS,) * 2 if alone else (int(v) for v in steps.split(":"))
     except ValueError:
-        raise InvalidArgument(f"--takeover-steps must look like 15:45, got {steps!r}") from None
+        raise InvalidArgument(f"--takeover-steps must look like 15:45 or be 'all', got {steps!r}") from None
     # One intra-op thread per recording worker: the workers already use the cores.
     factory = ControllerPolicyFactory(checkpoint="" if checkpoint == "shipped" else checkpoint,
                                       torch_threads=1 if workers > 1 else 0)
     if factory.resolution() != resolution:
         raise InvalidArgument(f"--takeover controller expects {factory.resolution()} frames; record at its "
                               f"resolution (--resolution {factory.resolution()[0]}x{factory.resolution()[1]})")
-    return Takeover(policy=factory, name=factory.api().describe().model_id, steps=(first, last))
+    return Takeover(policy=factory, name=factory.api().describe().model_id, steps=(first, last), alone=alone)
 
 
 def _eval_grasp(args: argparse.Namespace) -> int:
@@ -149,7 +152,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "before the expert takes over from where it left the hand; only the expert's part is "
                         "recorded: corrections from the states the controller reaches (sim_robot.recorder.Takeover)")
     p.add_argument("--takeover-steps", dest="takeover_steps", default="{}:{}".format(*DEFAULT_TAKEOVER_STEPS),
-                   help="range FIRST:LAST of the control step at which the expert takes over, drawn per attempt")
+                   help="range FIRST:LAST of the control step at which the expert takes over, drawn per attempt; "
+                        "'all': the controller drives whole attempts and those it lifts and holds are recorded "
+                        "(its own successes, to fine-tune it on)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_collect)
 

@@ -236,3 +236,20 @@ def test_a_takeover_records_only_the_experts_part_from_where_the_policy_left_the
         assert at_20 < 0.1 < home
     with pytest.raises(ValueError, match="takeover steps"):
         recorder.Takeover(policy=HoldStillPolicy, name="still", steps=(30, 20))
+
+
+def test_a_policy_driving_alone_is_recorded_whole_when_it_holds_the_target(tmp_path, two):
+    from sim_robot.evaluation import LIFT_SETTLE_STEPS, ExpertPolicy
+
+    own = recorder.Takeover(policy=ExpertPolicy, name="expert", steps=(200, 200), alone=True)
+    report = _collect(tmp_path / "own", 1, takeover=own)
+    ds, full = Dataset(tmp_path / "own"), Dataset(two[0])
+    assert report.episodes == 1 and ds.collection["takeover"]["alone"] is True
+    ep, info = ds.episode(0), ds.episodes[0]
+    assert info.extra["takeover_step"] == 0 and "takeover_phase" not in info.extra
+    assert info.extra["grasp"] == full.episodes[0].extra["grasp"]
+    # From home, the policy's own actions, ended once the target was up and settled — not after 200 steps.
+    assert np.abs(ep.state[0] - full.episode(0).state[0]).max() < 1e-9
+    assert ep.action.shape[0] == ep.head.shape[0] == info.steps < 200 and info.steps > LIFT_SETTLE_STEPS
+    with pytest.raises(ValueError, match="execution noise"):
+        _collect(tmp_path / "noisy", 1, takeover=own, execution_noise=0.02)
