@@ -314,7 +314,9 @@ def record_attempt(
                         break
             finally:
                 policy.close()
-            summary["takeover_step"] = start = 0 if alone else start
+            if alone:
+                start = 0  # the policy's own steps are the episode
+            summary["takeover_step"] = start
         if not alone:
             expert = Expert(em, attempt.target, seed=attempt.seed, lookahead=lookahead,
                             retries=1 if grasp_offsets > 0 else 0, takeover=takeover is not None)

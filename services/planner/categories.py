@@ -94,12 +94,16 @@ def region_features(mask: np.ndarray, image_size: tuple[int, int]) -> np.ndarray
 @dataclass(frozen=True)
 class CategoryModel:
     categories: tuple[str, ...]
-    words: dict[str, str]  # category → the words describing its seen members
-    members: dict[str, list[str]]  # category → the words describing each seen member ("tea box, box, food, drink")
+    members: dict[str, list[str]]  # category → the words describing each seen member ("box, drink, food, tea box")
     mean: np.ndarray
     scale: np.ndarray
     weights: np.ndarray  # (features + 1) × categories
     accuracy: dict[str, float]  # as fitted: train and held-out seen scenes
+
+    @property
+    def words(self) -> dict[str, str]:
+        """category → all the words describing its seen members."""
+        return {c: ", ".join(sorted({w.strip() for m in ms for w in m.split(",")})) for c, ms in self.members.items()}
 
     def probabilities(self, features: np.ndarray) -> np.ndarray:
         z = (np.atleast_2d(features) - self.mean) / self.scale
@@ -110,8 +114,7 @@ class CategoryModel:
 
     def to_json(self) -> str:
         return json.dumps({"format": "dexgrasp-planner-categories/1", "features": list(FEATURE_NAMES),
-                           "categories": list(self.categories), "words": self.words,
-                           "members": self.members,
+                           "categories": list(self.categories), "members": self.members,
                            "mean": self.mean.round(6).tolist(), "scale": self.scale.round(6).tolist(),
                            "weights": self.weights.round(5).tolist(), "accuracy": self.accuracy}, indent=1)
 
@@ -121,9 +124,10 @@ class CategoryModel:
         if data.get("features") != list(FEATURE_NAMES):
             raise ValueError(f"{path}: features {data.get('features')} differ from {list(FEATURE_NAMES)}; refit it "
                              "with python -m services.planner.fit_categories")
+        # A file written before members were kept lists each category's words as one: its kinds stay whole.
         members = data.get("members") or {c: [w] for c, w in data["words"].items()}
-        return cls(tuple(data["categories"]), data["words"], members, np.array(data["mean"]),
-                   np.array(data["scale"]), np.array(data["weights"]), data.get("accuracy", {}))
+        return cls(tuple(data["categories"]), members, np.array(data["mean"]), np.array(data["scale"]),
+                   np.array(data["weights"]), data.get("accuracy", {}))
 
 
 def fit_softmax(x: np.ndarray, y: np.ndarray, classes: int, l2: float = 1e-2, steps: int = 3000,

@@ -56,17 +56,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=str(MODEL_PATH))
     args = p.parse_args(argv)
     x, names, groups, members = collect(args.scenes, args.seed)
-    words = {c: ", ".join(sorted({w.strip() for m in ms for w in m.split(",")})) for c, ms in members.items()}
     categories = tuple(sorted(set(names)))
     y = np.array([categories.index(n) for n in names])
     train = groups < int(0.75 * args.scenes)
     mean, scale, w = fit_softmax(x[train], y[train], len(categories))
-    probe = CategoryModel(categories, words, members, mean, scale, w, {})
+    probe = CategoryModel(categories, members, mean, scale, w, {})
     held = float((probe.probabilities(x[~train]).argmax(1) == y[~train]).mean())
     mean, scale, w = fit_softmax(x, y, len(categories))
-    model = CategoryModel(categories, words, members, mean, scale, w, {})
+    model = CategoryModel(categories, members, mean, scale, w, {})
     fitted = float((model.probabilities(x).argmax(1) == y).mean())
-    model = CategoryModel(categories, words, members, mean, scale, w,
+    model = CategoryModel(categories, members, mean, scale, w,
                           {"fit": round(fitted, 4), "held_out_seen_scenes": round(held, 4), "detections": len(y)})
     with open(args.out, "w") as f:
         f.write(model.to_json() + "\n")

@@ -146,7 +146,7 @@ def test_category_model_is_fitted_on_the_seen_objects_only():
     x = np.vstack([rng.normal(0, 1, (40, 2)), rng.normal(4, 1, (40, 2))])
     y = np.repeat([0, 1], 40)
     mean, scale, w = fit_softmax(x, y, 2)
-    fitted = CategoryModel(("a", "b"), {}, {}, mean, scale, w, {})
+    fitted = CategoryModel(("a", "b"), {}, mean, scale, w, {})
     assert (fitted.probabilities(x).argmax(1) == y).mean() > 0.95
 
 
