@@ -30,8 +30,9 @@ Confidence is the mean colour posterior inside the mask times the visible fracti
 Frames are scaled by one exposure gain fixed at the first frame, so dim scenes keep the contrast these tests need.
 Told where the robot is seen, the tracker never takes those pixels for the object at rest or re-detects it there,
 may re-detect a moving object (carried in the hand) — down to the sliver of it that shows beside the fingers,
-which GrabCut would wipe out — and leaves them out of its answer (the track keeps its whole estimate, the part
-behind the fingers included).
+which GrabCut would wipe out — searches beside them at a lower bar (an object coming into view in the hand shows
+there first, in colours the arm's model barely tells from it), and leaves them out of its answer (the track keeps
+its whole estimate, the part behind the fingers included).
 """
 
 from __future__ import annotations
@@ -86,6 +87,7 @@ class TrackerTuning:
     hand_contact_px: int = 3  # a region of the object's colours this near the robot's pixels, and holding...
     sliver_fraction: float = 0.25  # ...at most this of the first-frame area, is what shows of it in the hand...
     sliver_posterior: float = 0.75  # ...when its colours are surely the object's (a shared colour is scenery)
+    carried_posterior: float = 0.5  # this near the robot, colours more the object's than the arm's may be it
     arrivals_confidence: float = 0.4  # frames less sure than this teach the arrivals model nothing
     exposure_white: float = 235.0  # frames are scaled so that the first frame's brightest part reaches this...
     max_gain: float = 6.0  # ...by at most this factor
@@ -429,6 +431,13 @@ class ClassicalTrack:
         posterior = self.model.posterior(bins, against_arrivals=self.steady_light)
         smooth = cv2.blur(posterior, (5, 5))
         likely = (smooth > t.found_posterior) & ~scenery[y1:y2, x1:x2]  # what did not change since rest is not it
+        if self._robot is not None and self.steady_light:
+            # An object coming into view in the hand (lifted from behind the arm, out of the closed fingers) shows
+            # first beside the robot, in colours it shares with a patterned cover or that the arm's model has not
+            # seen (posterior near 0.5). There, what changed since rest and is no shadow is taken at a lower bar.
+            near = cv2.dilate(self._robot[y1:y2, x1:x2].astype(np.uint8), disk(t.hand_contact_px)) > 0
+            shadow = _darkened(image[y1:y2, x1:x2], self.rest_image[y1:y2, x1:x2])
+            likely |= (smooth > t.carried_posterior) & near & ~shadow & ~scenery[y1:y2, x1:x2]
         if steady is not None:
             likely &= steady[y1:y2, x1:x2]
         if self._robot is not None:

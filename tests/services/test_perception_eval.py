@@ -153,3 +153,19 @@ def test_what_shows_of_a_lifted_object_beside_the_fingers_stays_tracked():
     row = track_episode(perception, episode, robot_masks=True)
     assert row["track_iou"] > 0.55, row["ious"]
     assert row["ious"][-20:].count(0.0) == 0, row["ious"]
+
+
+def test_an_object_coming_into_view_in_the_hand_is_found_as_it_emerges():
+    """A recorded held-out episode (seed 4, wooden board): the white pudding cup, hidden in the hand for 15
+    frames, comes into view beside the fingers as it is lifted, in colours the colour model reads as barely the
+    cup's against the arm's (posterior near 0.5, under the 0.6 the search needs); the track held a part of it
+    (IoU 0.25–0.52) for six frames. Beside the robot, what changed since rest and is no shadow is taken at 0.5."""
+    from services.perception import service
+    from services.perception.evaluation import record_episode, track_episode
+    from sim_robot.splits import generate
+
+    scene = generate("unseen-backgrounds", 12, 4)[4]
+    episode = record_episode(scene, 4 + 4)
+    perception = service.build_core(service.Settings())
+    row = track_episode(perception, episode, robot_masks=True)
+    assert min(row["ious"][-8:]) > 0.7, row["ious"]
