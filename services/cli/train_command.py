@@ -38,6 +38,13 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _average(args: argparse.Namespace) -> int:
+    from services.controller.training import average
+
+    print(average(args.checkpoints, args.out, args.weights))
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     from services.controller.presets import PRESETS
     from services.controller.training import LOSS_WEIGHTINGS, TrainOptions
@@ -102,6 +109,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True)
     p.add_argument("--raw", action="store_true", help="the raw weights even when EMA weights are stored")
     p.set_defaults(func=_export)
+
+    p = sub.add_parser("average-controllers", help="a weight-space average of fine-tunes of one checkpoint",
+                       description="Average the weights of checkpoints that share one model, config and normaliser "
+                                   "(a checkpoint and its fine-tunes): WiSE-FT, model soups.")
+    p.add_argument("checkpoints", nargs="+", help="checkpoint directories (two or more)")
+    p.add_argument("--weights", nargs="+", type=float, default=None, help="one per checkpoint, summing to 1 "
+                   "(default: equal)")
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=_average)
 
     p = sub.add_parser("import-demos", help="convert the paper code's zarr demonstrations into a dataset")
     p.add_argument("source", help="zarr store with data/{action,right_state,rgbm,right_cam_img}, meta/episode_ends")

@@ -459,3 +459,36 @@ def export(run_checkpoint: str | Path, dest: str | Path, *, ema: bool = True) ->
     model = build_model(meta.config, meta.encoder_input_size)
     ckpt.load_state(model, weights, str(run_checkpoint))  # refuse to ship weights that do not load
     return ckpt.save(dest, weights, meta)
+
+
+def average(checkpoints: list[str | Path], dest: str | Path, weights: list[float] | None = None) -> Path:
+    """A weight-space average of checkpoints of one model (a "model soup", or WiSE-FT between a checkpoint and
+    its fine-tune): every float tensor Σ wᵢ·θᵢ, the weights summing to 1 (equal when not given). Only
+    checkpoints that share the config, normaliser, cameras and joints average into a model: the others refuse."""
+    if len(checkpoints) < 2:
+        raise InvalidArgument(f"average: give at least two checkpoints, got {len(checkpoints)}")
+    weights = [1.0 / len(checkpoints)] * len(checkpoints) if weights is None else [float(w) for w in weights]
+    if len(weights) != len(checkpoints) or any(w < 0 for w in weights) or not math.isclose(sum(weights), 1.0):
+        raise InvalidArgument(f"average: {len(weights)} weights {weights} for {len(checkpoints)} checkpoints; "
+                              "give one non-negative weight per checkpoint, summing to 1")
+    metas = [ckpt.read_meta(p) for p in checkpoints]
+    first = metas[0]
+    for path, meta in zip(checkpoints[1:], metas[1:]):
+        why = ckpt.config_differences(first.config, meta.config, ignore=INFERENCE_FIELDS)
+        if meta.normalizer.to_json() != first.normalizer.to_json():
+            why.append("normaliser")
+        if meta.camera_sizes != first.camera_sizes or meta.joint_names != first.joint_names:
+            why.append("cameras or joints")
+        if why:
+            raise FailedPrecondition(f"average: {path} is not the model of {checkpoints[0]} ({'; '.join(why)}): "
+                                     "only fine-tunes of one checkpoint average into a model")
+    states = [ckpt.read_weights(p) for p in checkpoints]
+    averaged = {k: (sum(w * s[k].double() for w, s in zip(weights, states)).to(v.dtype) if v.is_floating_point()
+                    else v) for k, v in states[0].items()}
+    model = build_model(first.config, first.encoder_input_size)
+    ckpt.load_state(model, averaged, str(checkpoints[0]))
+    parts = [{"checkpoint": str(p), "model_id": m.model_id, "weight": w} for p, m, w in zip(checkpoints, metas, weights)]
+    first.model_id = "avg-" + "-".join(f"{m.model_id}x{w:g}" for m, w in zip(metas, weights))
+    first.training = {"averaged": parts}
+    first.dataset = {"averaged": [m.dataset for m in metas]}
+    return ckpt.save(dest, averaged, first)

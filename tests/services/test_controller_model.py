@@ -287,6 +287,26 @@ def test_checkpoint_that_does_not_match_its_model_names_the_mismatch(tiny_policy
         DiffusionPolicy.from_checkpoint(path)
 
 
+def test_checkpoints_of_one_model_average_weight_by_weight_and_others_are_refused(tiny_policy, tmp_path):
+    from services.controller.checkpoint import read_weights
+    from services.controller.training import average
+
+    a = tiny_policy.save(tmp_path / "a")
+    other = DiffusionPolicy.from_config(tiny_config(), camera_sizes=tiny_policy.camera_sizes)  # new random weights
+    other.normalizer = tiny_policy.normalizer
+    b = other.save(tmp_path / "b")
+    soup = average([a, b], tmp_path / "soup", [0.25, 0.75])
+    wa, wb, ws = read_weights(a), read_weights(b), read_weights(soup)
+    assert all(torch.allclose(ws[k], 0.25 * wa[k] + 0.75 * wb[k], atol=1e-6) for k in wa)
+    loaded = DiffusionPolicy.from_checkpoint(soup)  # loads and predicts as a model of the same shape
+    assert loaded.info().model_id.startswith("avg-") and loaded.predict(_batch(loaded))[0].shape == (2, 8, 13)
+    with pytest.raises(InvalidArgument, match="summing to 1"):
+        average([a, b], tmp_path / "bad", [0.5, 0.6])
+    wider = DiffusionPolicy.from_config(tiny_config(hidden=64), camera_sizes=tiny_policy.camera_sizes)
+    with pytest.raises(FailedPrecondition, match="is not the model of .*hidden: 32 vs 64"):
+        average([a, wider.save(tmp_path / "wider")], tmp_path / "bad")
+
+
 @pytest.mark.parametrize("change, message", [
     (lambda b: setattr(b, "head", b.head[:, :-1]), "head: expected 64×48"),
     (lambda b: setattr(b, "wrist", b.wrist.astype(np.float32)), "wrist: expected dtype uint8"),
