@@ -24,7 +24,6 @@ from .wrist_view import held_share
 # At 72 no grounding of the 30-scene sets was lost (white table, backgrounds, lightings); at 54 the dark light and
 # the covers lost 1-3 points to colour-naming misses.
 FOREIGN_COLOUR_MARGIN = 72.0
-SAME_COLOUR_MARGIN = 18.0  # CIELAB distance: an object this much further from a name than from its own is alike
 PUSH_REACH = 2.5  # a failed grasp moves the target at most this many of its sizes (centre to centre)
 
 
@@ -74,13 +73,11 @@ class EmbeddedBackend:
         if not initial:
             return []
         target = self.matcher.best(request, initial)
-        colour = COLOUR_NAMES.index(target.colour)
         centre = (target.box[:2] + target.box[2:]) / 2
         reach = PUSH_REACH * float(np.max(target.box[2:] - target.box[:2]))
 
         def near(objects: list[SeenObject]) -> list[SeenObject]:
-            return [o for o in objects
-                    if o.colour_distances[colour] <= o.colour_distances.min() + SAME_COLOUR_MARGIN
+            return [o for o in objects if has_colour(o, target.colour)
                     and np.linalg.norm((o.box[:2] + o.box[2:]) / 2 - centre) <= reach]
 
         left = near(current)
