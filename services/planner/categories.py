@@ -30,15 +30,49 @@ MODEL_PATH = Path(__file__).with_name("data") / "categories.json"
 # The outline's corners (a polygon fitted within 2 % of the perimeter), the share of it on long straight edges and
 # two Hu moments tell a box's straight-sided outline from a cylinder's and a ball's: zero-shot accuracy on the
 # unseen objects' detections 56 → 65 %, boxes found 34 → 66 % (at p ≥ 0.4), balls 68 → 85 % (docs/planner.md).
-FEATURE_NAMES = ("aspect", "fill", "circularity", "solidity", "height_over_width", "log_area", "y", "x",
-                 "top_width", "bottom_width", "width_spread", "ellipse_overlap", "notch_depth",
-                 "corners", "straight_share", "hu2", "hu3")  # fmt: skip
+# The lit faces (the pixels near the object's own brightest, so a light's brightness or colour cancels): how much
+# of the object they cover, how high in it they lie and how much of its upper band they fill. Light from above
+# makes a closed top bright and the sides darker; a cup's open top shows its inner wall instead, a box its lid, a
+# ball a small highlight — what the silhouette cannot tell (a cup from a yogurt, a jar from a can). On the same
+# detections, held-out seen instances 0.49 → 0.65, zero-shot unseen objects 0.54 → 0.68, unseen lightings 0.50
+# → 0.52 with a lower log-loss on both (docs/planner.md).
+SILHOUETTE_FEATURES = ("aspect", "fill", "circularity", "solidity", "height_over_width", "log_area", "y", "x",
+                       "top_width", "bottom_width", "width_spread", "ellipse_overlap", "notch_depth",
+                       "corners", "straight_share", "hu2", "hu3")  # fmt: skip
+FEATURE_NAMES = SILHOUETTE_FEATURES + ("lit_share", "lit_height", "lit_top_band")
+# The model averages a softmax on the silhouette alone with one on all the features: the lit faces are lost where
+# an object's lit top is as white as the table (a white bottle, read as a capsule with them), and the average
+# keeps the outline's vote there. Zero-shot on unseen objects (seeds 0 / 1 / 7) 0.62 / 0.56 / 0.54 with the
+# silhouette, 0.70 / 0.72 / 0.68 with the lit faces, 0.73 / 0.72 / 0.67 averaged; unseen lightings 0.50 / 0.50
+# / 0.56 (docs/planner.md).
+VIEWS = (SILHOUETTE_FEATURES, FEATURE_NAMES)
 CORNER_TOLERANCE = 0.02  # of the perimeter: the fitted polygon's largest distance from the outline
 STRAIGHT_EDGE = 0.3  # an edge of the fitted polygon counts as straight when longer than this × √area
+LIT_LEVEL = 0.85  # of the object's bright lightness (its 95th percentile): a pixel at least this bright is lit
+TOP_BAND = 0.3  # of the object's height: its upper band
 
 
-def region_features(mask: np.ndarray, image_size: tuple[int, int]) -> np.ndarray:
-    """FEATURE_NAMES of one region: `mask` bool at the detection scale, `image_size` (width, height) of it."""
+def _lit_faces(mask: np.ndarray, rgb: np.ndarray) -> tuple[float, float, float]:
+    """(share of the object lit, the lit pixels' mean height in it 0 top … 1 bottom, share of its upper band lit)
+    of a region `mask` of the RGB image `rgb` (same size). Its rim is left out: it mixes with the table."""
+    inner = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    if inner.sum() < 8:
+        inner = mask
+    light = cv2.cvtColor(np.clip(rgb, 0, 255).astype(np.uint8), cv2.COLOR_RGB2LAB)[..., 0].astype(np.float32)
+    lit = (light >= LIT_LEVEL * (np.percentile(light[inner], 95) + 1.0)) & inner
+    ys = np.nonzero(inner)[0]
+    top, height = ys.min(), np.ptp(ys) + 1
+    lit_rows = np.nonzero(lit)[0]
+    band = inner.copy()
+    band[top + int(TOP_BAND * height):] = False
+    return (float(lit.sum()) / float(inner.sum()),
+            float((lit_rows.mean() - top) / height) if len(lit_rows) else 0.5,
+            float((lit & band).sum()) / max(float(band.sum()), 1.0))
+
+
+def region_features(mask: np.ndarray, rgb: np.ndarray) -> np.ndarray:
+    """FEATURE_NAMES of one region: `mask` bool at the detection scale, `rgb` the (white-balanced) image it was
+    found in, at the same scale."""
     m = mask.astype(np.uint8)
     contours, _ = cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     contour = max(contours, key=cv2.contourArea)
@@ -48,7 +82,7 @@ def region_features(mask: np.ndarray, image_size: tuple[int, int]) -> np.ndarray
     perimeter = cv2.arcLength(contour, True)
     hull = max(cv2.contourArea(cv2.convexHull(contour)), 1.0)
     x, y, w, h = cv2.boundingRect(contour)
-    width, height = image_size
+    height, width = rgb.shape[:2]
     rows = m[y:y + h].sum(axis=1).astype(np.float64)
     widest = max(rows.max(), 1.0)
     band = max(1, h // 5)
@@ -70,6 +104,8 @@ def region_features(mask: np.ndarray, image_size: tuple[int, int]) -> np.ndarray
     edges = np.linalg.norm(np.roll(polygon, -1, axis=0) - polygon, axis=1)
     hu = cv2.HuMoments(cv2.moments(m)).ravel()
     hu = -np.sign(hu) * np.log10(np.abs(hu) + 1e-12)  # the moments span decades: compare their magnitudes
+    ys, xs = np.nonzero(m)  # the whole region and a pixel of table around it, so its rim erodes as in the image
+    window = np.s_[max(ys.min() - 1, 0):ys.max() + 2, max(xs.min() - 1, 0):xs.max() + 2]
     return np.array([
         long_side / short_side,
         area / max(rw * rh, 1.0),
@@ -88,16 +124,36 @@ def region_features(mask: np.ndarray, image_size: tuple[int, int]) -> np.ndarray
         edges[edges > STRAIGHT_EDGE * np.sqrt(area)].sum() / max(perimeter, 1.0),
         hu[1],
         hu[2],
+        *_lit_faces(mask[window], rgb[window]),
     ], dtype=np.float64)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Softmax:
+    """One multinomial logistic regression over some of the FEATURE_NAMES columns."""
+
+    columns: tuple[int, ...]  # indices into FEATURE_NAMES
+    mean: np.ndarray
+    scale: np.ndarray
+    weights: np.ndarray  # (columns + 1) × categories
+
+    def probabilities(self, features: np.ndarray) -> np.ndarray:
+        z = (np.atleast_2d(features)[:, list(self.columns)] - self.mean) / self.scale
+        logits = np.hstack([z, np.ones((len(z), 1))]) @ self.weights
+        logits -= logits.max(axis=1, keepdims=True)
+        p = np.exp(logits)
+        return p / p.sum(axis=1, keepdims=True)
+
+    @classmethod
+    def fit(cls, columns: tuple[int, ...], x: np.ndarray, y: np.ndarray, classes: int) -> "Softmax":
+        return cls(columns, *fit_softmax(x[:, list(columns)], y, classes))
 
 
 @dataclass(frozen=True)
 class CategoryModel:
     categories: tuple[str, ...]
     members: dict[str, list[str]]  # category → the words describing each seen member ("box, drink, food, tea box")
-    mean: np.ndarray
-    scale: np.ndarray
-    weights: np.ndarray  # (features + 1) × categories
+    views: tuple[Softmax, ...]  # averaged (VIEWS)
     accuracy: dict[str, float]  # as fitted: train and held-out seen scenes
 
     @property
@@ -106,28 +162,24 @@ class CategoryModel:
         return {c: ", ".join(sorted({w.strip() for m in ms for w in m.split(",")})) for c, ms in self.members.items()}
 
     def probabilities(self, features: np.ndarray) -> np.ndarray:
-        z = (np.atleast_2d(features) - self.mean) / self.scale
-        logits = np.hstack([z, np.ones((len(z), 1))]) @ self.weights
-        logits -= logits.max(axis=1, keepdims=True)
-        p = np.exp(logits)
-        return p / p.sum(axis=1, keepdims=True)
+        return np.mean([view.probabilities(features) for view in self.views], axis=0)
 
     def to_json(self) -> str:
-        return json.dumps({"format": "dexgrasp-planner-categories/1", "features": list(FEATURE_NAMES),
-                           "categories": list(self.categories), "members": self.members,
-                           "mean": self.mean.round(6).tolist(), "scale": self.scale.round(6).tolist(),
-                           "weights": self.weights.round(5).tolist(), "accuracy": self.accuracy}, indent=1)
+        views = [{"features": [FEATURE_NAMES[c] for c in v.columns], "mean": v.mean.round(6).tolist(),
+                  "scale": v.scale.round(6).tolist(), "weights": v.weights.round(5).tolist()} for v in self.views]
+        return json.dumps({"format": "dexgrasp-planner-categories/2", "features": list(FEATURE_NAMES),
+                           "categories": list(self.categories), "members": self.members, "views": views,
+                           "accuracy": self.accuracy}, indent=1)
 
     @classmethod
     def load(cls, path: str | Path = MODEL_PATH) -> "CategoryModel":
         data = json.loads(Path(path).read_text())
-        if data.get("features") != list(FEATURE_NAMES):
-            raise ValueError(f"{path}: features {data.get('features')} differ from {list(FEATURE_NAMES)}; refit it "
-                             "with python -m services.planner.fit_categories")
-        # A file written before members were kept lists each category's words as one: its kinds stay whole.
-        members = data.get("members") or {c: [w] for c, w in data["words"].items()}
-        return cls(tuple(data["categories"]), members, np.array(data["mean"]), np.array(data["scale"]),
-                   np.array(data["weights"]), data.get("accuracy", {}))
+        if data.get("features") != list(FEATURE_NAMES) or "views" not in data:
+            raise ValueError(f"{path}: features {data.get('features')} differ from {list(FEATURE_NAMES)} or it has "
+                             "no views (an older format); refit it with python -m services.planner.fit_categories")
+        views = tuple(Softmax(tuple(FEATURE_NAMES.index(f) for f in v["features"]), np.array(v["mean"]),
+                              np.array(v["scale"]), np.array(v["weights"])) for v in data["views"])
+        return cls(tuple(data["categories"]), data["members"], views, data.get("accuracy", {}))
 
 
 def fit_softmax(x: np.ndarray, y: np.ndarray, classes: int, l2: float = 1e-2, steps: int = 3000,

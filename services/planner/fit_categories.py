@@ -2,9 +2,9 @@
 
 Renders `--scenes` train-split scenes (seen objects only, white table and light), runs the planner's own
 detector on each head image (with the empty-table picture, as at set-up), labels each detection with the
-category of the object it overlaps (IoU ≥ 0.5), fits `categories.fit_softmax` on three quarters of the scenes
-and reports accuracy on the rest, then refits on all and writes `data/categories.json` with each category's
-words (its seen members' nouns and attributes). Unseen objects never enter the fit.
+category of the object it overlaps (IoU ≥ 0.5), fits the model's views (`categories.VIEWS`) on three quarters of
+the scenes and reports accuracy on the rest, then refits on all and writes `data/categories.json` with each
+category's words (its seen members' nouns and attributes). Unseen objects never enter the fit.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-from .categories import MODEL_PATH, CategoryModel, fit_softmax
+from .categories import FEATURE_NAMES, MODEL_PATH, VIEWS, CategoryModel, Softmax
 
 
 def collect(count: int, seed: int):
@@ -58,14 +58,14 @@ def main(argv: list[str] | None = None) -> int:
     x, names, groups, members = collect(args.scenes, args.seed)
     categories = tuple(sorted(set(names)))
     y = np.array([categories.index(n) for n in names])
+    columns = [tuple(FEATURE_NAMES.index(f) for f in view) for view in VIEWS]
     train = groups < int(0.75 * args.scenes)
-    mean, scale, w = fit_softmax(x[train], y[train], len(categories))
-    probe = CategoryModel(categories, members, mean, scale, w, {})
+    probe = CategoryModel(categories, members, tuple(Softmax.fit(c, x[train], y[train], len(categories))
+                                                     for c in columns), {})
     held = float((probe.probabilities(x[~train]).argmax(1) == y[~train]).mean())
-    mean, scale, w = fit_softmax(x, y, len(categories))
-    model = CategoryModel(categories, members, mean, scale, w, {})
-    fitted = float((model.probabilities(x).argmax(1) == y).mean())
-    model = CategoryModel(categories, members, mean, scale, w,
+    views = tuple(Softmax.fit(c, x, y, len(categories)) for c in columns)
+    fitted = float((CategoryModel(categories, members, views, {}).probabilities(x).argmax(1) == y).mean())
+    model = CategoryModel(categories, members, views,
                           {"fit": round(fitted, 4), "held_out_seen_scenes": round(held, 4), "detections": len(y)})
     with open(args.out, "w") as f:
         f.write(model.to_json() + "\n")

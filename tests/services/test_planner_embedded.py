@@ -133,7 +133,7 @@ def test_colour_names_from_pixels(rgb, name):
 
 
 def test_category_model_is_fitted_on_the_seen_objects_only():
-    from services.planner.categories import FEATURE_NAMES, CategoryModel, fit_softmax
+    from services.planner.categories import FEATURE_NAMES, CategoryModel, Softmax
     from sim_robot import library
 
     model = CategoryModel.load()
@@ -145,9 +145,30 @@ def test_category_model_is_fitted_on_the_seen_objects_only():
     rng = np.random.default_rng(0)
     x = np.vstack([rng.normal(0, 1, (40, 2)), rng.normal(4, 1, (40, 2))])
     y = np.repeat([0, 1], 40)
-    mean, scale, w = fit_softmax(x, y, 2)
-    fitted = CategoryModel(("a", "b"), {}, mean, scale, w, {})
+    fitted = CategoryModel(("a", "b"), {}, (Softmax.fit((0, 1), x, y, 2), Softmax.fit((1,), x, y, 2)), {})
     assert (fitted.probabilities(x).argmax(1) == y).mean() > 0.95
+    assert len(model.views) == 2 and len(model.views[0].columns) < len(FEATURE_NAMES)
+
+
+def test_lit_faces_tell_a_closed_top_from_an_open_one_under_any_light_level():
+    """A yogurt's lit lid fills its upper band; a cup's opening shows its shaded inner wall there instead. The
+    features are relative to the object's own brightest, so a dimmer light leaves them as they are."""
+    from services.planner.categories import FEATURE_NAMES, region_features
+
+    mask = np.zeros((60, 60), dtype=bool)
+    mask[10:50, 20:40] = True
+    closed = np.full((60, 60, 3), 235.0, dtype=np.float32)
+    closed[10:50, 20:40] = 90.0  # the side in shade
+    closed[10:20, 20:40] = 180.0  # the lid, lit from above
+    cup = closed.copy()
+    cup[12:18, 23:37] = 90.0  # the opening: the inner wall, in shade like the outside
+    lit = [FEATURE_NAMES.index(n) for n in ("lit_share", "lit_height", "lit_top_band")]
+    f_closed, f_cup = region_features(mask, closed)[lit], region_features(mask, cup)[lit]
+    assert f_closed[2] > 0.75 and f_cup[2] < 0.5 and f_cup[0] < f_closed[0]
+    assert f_closed[1] < 0.3  # the lit pixels lie high in the object
+    dim = closed.copy()
+    dim[mask] *= 0.5
+    assert np.allclose(region_features(mask, dim)[lit], f_closed, atol=0.05)
 
 
 @pytest.mark.parametrize("rgb, name", [((100, 51, 5), "orange"), ((95, 60, 25), "brown"), ((82, 82, 82), "grey")])
