@@ -34,8 +34,8 @@ MODEL_PATH = Path(__file__).with_name("data") / "categories.json"
 # of the object they cover, how high in it they lie and how much of its upper band they fill. Light from above
 # makes a closed top bright and the sides darker; a cup's open top shows its inner wall instead, a box its lid, a
 # ball a small highlight — what the silhouette cannot tell (a cup from a yogurt, a jar from a can). On the same
-# detections, held-out seen instances 0.49 → 0.65, zero-shot unseen objects 0.54 → 0.68, unseen lightings 0.50
-# → 0.52 with a lower log-loss on both (docs/planner.md).
+# detections, held-out seen instances 0.49 → 0.67, zero-shot unseen objects 0.54 → 0.68, unseen lightings 0.50
+# unchanged but with a lower log-loss (1.93 → 1.78; docs/planner.md).
 SILHOUETTE_FEATURES = ("aspect", "fill", "circularity", "solidity", "height_over_width", "log_area", "y", "x",
                        "top_width", "bottom_width", "width_spread", "ellipse_overlap", "notch_depth",
                        "corners", "straight_share", "hu2", "hu3")  # fmt: skip
