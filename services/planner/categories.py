@@ -104,8 +104,8 @@ def region_features(mask: np.ndarray, rgb: np.ndarray) -> np.ndarray:
     edges = np.linalg.norm(np.roll(polygon, -1, axis=0) - polygon, axis=1)
     hu = cv2.HuMoments(cv2.moments(m)).ravel()
     hu = -np.sign(hu) * np.log10(np.abs(hu) + 1e-12)  # the moments span decades: compare their magnitudes
-    ys, xs = np.nonzero(m)  # the whole region and a pixel of table around it, so its rim erodes as in the image
-    window = np.s_[max(ys.min() - 1, 0):ys.max() + 2, max(xs.min() - 1, 0):xs.max() + 2]
+    wx, wy, ww, wh = cv2.boundingRect(m)  # the whole region and a pixel of table around it, so its rim erodes
+    window = np.s_[max(wy - 1, 0):wy + wh + 1, max(wx - 1, 0):wx + ww + 1]  # as in the image
     return np.array([
         long_side / short_side,
         area / max(rw * rh, 1.0),
