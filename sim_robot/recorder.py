@@ -235,20 +235,29 @@ class Takeover:
     With `alone` the expert never takes over: the policy drives the whole attempt (until the target is up and
     settled, or `steps[1]` steps, the evaluation's rule) and the attempt is kept, all of it, when the policy
     lifted and held the target — the policy's own successes, to fine-tune it on (self-imitation: behaviour
-    cloning of a policy's filtered rollouts)."""
+    cloning of a policy's filtered rollouts).
+
+    With `recover` as well, the expert takes over only when the policy's hand has closed on nothing (the way a
+    learnt controller's failed grasps end): it opens the hand, goes back to its standoff and grasps again, and the
+    attempt is kept whole — the policy's own steps, then the expert's recovery — when the target is lifted and
+    held. Expert demonstrations never close on nothing, so they never show the way out of it."""
 
     policy: Any
     name: str
     steps: tuple[int, int] = DEFAULT_TAKEOVER_STEPS
     alone: bool = False
+    recover: bool = False
 
     def __post_init__(self) -> None:
         lo, hi = self.steps
         if not 1 <= lo <= hi:
             raise ValueError(f"takeover steps must satisfy 1 <= first <= last, got {lo}:{hi}")
+        if self.recover and not self.alone:
+            raise ValueError("a recovering takeover needs the policy driving whole attempts (alone=True)")
 
     def describe(self) -> dict[str, Any]:
-        return {"policy": self.name, "steps": list(self.steps), **({"alone": True} if self.alone else {})}
+        return {"policy": self.name, "steps": list(self.steps), **({"alone": True} if self.alone else {}),
+                **({"recover": True} if self.recover else {})}
 
     def step(self, seed: int) -> int:
         return int(np.random.default_rng(derive_seed(seed, 4)).integers(self.steps[0], self.steps[1] + 1))
@@ -293,9 +302,12 @@ def record_attempt(
         states, actions, executed = [], [], []
         start = 0  # the first step recorded: the expert's first
         alone = takeover is not None and takeover.alone
+        recover = takeover is not None and takeover.recover
         expert = offset = None
+        closed_on_nothing_at = None
         if takeover is not None:
             from sim_robot.evaluation import LIFT_SETTLE_STEPS, expert_grasp, lifted, observe
+            from sim_robot.spec import CLOSED_ON_NOTHING
 
             kind = expert_grasp(em, attempt.target)  # before the policy moves anything
             start = takeover.step(attempt.seed)
@@ -312,12 +324,18 @@ def record_attempt(
                     up = up + 1 if alone and lifted(em, attempt.target) else 0
                     if up >= LIFT_SETTLE_STEPS:
                         break
+                    if (recover and em.finger_closure() >= CLOSED_ON_NOTHING
+                            and not em.hand_touching(attempt.target)):
+                        closed_on_nothing_at = len(actions)
+                        break
             finally:
                 policy.close()
             if alone:
                 start = 0  # the policy's own steps are the episode
             summary["takeover_step"] = start
-        if not alone:
+            if closed_on_nothing_at is not None:
+                summary["closed_on_nothing_at"] = closed_on_nothing_at
+        if not alone or closed_on_nothing_at is not None:
             expert = Expert(em, attempt.target, seed=attempt.seed, lookahead=lookahead,
                             retries=1 if grasp_offsets > 0 else 0, takeover=takeover is not None)
             kind = expert.plan.kind
@@ -365,7 +383,8 @@ def record_attempt(
                        **({"strategy": asdict(expert.strategy)} if expert else {}),
                        **({"retried": expert.retried} if grasp_offsets > 0 else {}),
                        **({"grasp_offset": offset.describe()} if offset else {}),
-                       **{k: summary[k] for k in ("takeover_step", "takeover_phase") if k in summary}},
+                       **{k: summary[k] for k in ("takeover_step", "takeover_phase", "closed_on_nothing_at")
+                          if k in summary}},
                 **({f"{c}_table": np.stack(m) for c, m in tables.items()} if table_masks else {}),
             )
             if data.camera_sizes != sizes:

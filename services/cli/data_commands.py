@@ -38,18 +38,19 @@ def _takeover(checkpoint: str, steps: str, resolution: tuple[int, int], workers:
 
     from sim_robot.evaluation import DEFAULT_MAX_STEPS
 
-    alone = steps == "all"
+    alone, recover = steps in ("all", "recover"), steps == "recover"
     try:
         first, last = (DEFAULT_MAX_STEPS,) * 2 if alone else (int(v) for v in steps.split(":"))
     except ValueError:
-        raise InvalidArgument(f"--takeover-steps must look like 15:45 or be 'all', got {steps!r}") from None
+        raise InvalidArgument(f"--takeover-steps must look like 15:45 or be 'all' or 'recover', got {steps!r}") from None
     # One intra-op thread per recording worker: the workers already use the cores.
     factory = ControllerPolicyFactory(checkpoint="" if checkpoint == "shipped" else checkpoint,
                                       torch_threads=1 if workers > 1 else 0)
     if factory.resolution() != resolution:
         raise InvalidArgument(f"--takeover controller expects {factory.resolution()} frames; record at its "
                               f"resolution (--resolution {factory.resolution()[0]}x{factory.resolution()[1]})")
-    return Takeover(policy=factory, name=factory.api().describe().model_id, steps=(first, last), alone=alone)
+    return Takeover(policy=factory, name=factory.api().describe().model_id, steps=(first, last), alone=alone,
+                    recover=recover)
 
 
 def _eval_grasp(args: argparse.Namespace) -> int:
@@ -154,7 +155,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--takeover-steps", dest="takeover_steps", default="{}:{}".format(*DEFAULT_TAKEOVER_STEPS),
                    help="range FIRST:LAST of the control step at which the expert takes over, drawn per attempt; "
                         "'all': the controller drives whole attempts and those it lifts and holds are recorded "
-                        "(its own successes, to fine-tune it on)")
+                        "(its own successes, to fine-tune it on); 'recover': the same, and when its hand closes on "
+                        "nothing the expert opens it and grasps again, the attempt kept whole when it holds")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_collect)
 

@@ -253,3 +253,39 @@ def test_a_policy_driving_alone_is_recorded_whole_when_it_holds_the_target(tmp_p
     assert ep.action.shape[0] == ep.head.shape[0] == info.steps < 200 and info.steps > LIFT_SETTLE_STEPS
     with pytest.raises(ValueError, match="execution noise"):
         _collect(tmp_path / "noisy", 1, takeover=own, execution_noise=0.02)
+
+
+def _closes_at_home(seed):
+    from sim_robot.evaluation import Policy
+    from sim_robot.spec import ROBOT
+
+    class ClosesAtHome(Policy):
+        """Closes the hand where it is: the way a learnt controller's missed grasps end, on nothing."""
+
+        def reset(self, emulator, target):
+            self._q = emulator.state()
+            self._q[ROBOT.hand_slice] = ROBOT.upper[ROBOT.hand_slice]
+
+        def act(self, observation):
+            return self._q
+
+    return ClosesAtHome()
+
+
+def test_a_recovering_takeover_keeps_the_policys_miss_and_the_experts_way_out_of_it(tmp_path):
+    from sim_robot.spec import ROBOT
+
+    own = recorder.Takeover(policy=_closes_at_home, name="closer", steps=(200, 200), alone=True, recover=True)
+    report = _collect(tmp_path / "rec", 1, takeover=own)
+    ds = Dataset(tmp_path / "rec")
+    assert report.episodes == 1 and ds.collection["takeover"]["recover"] is True
+    ep, info = ds.episode(0), ds.episodes[0]
+    at = info.extra["closed_on_nothing_at"]
+    assert info.extra["takeover_phase"] == "reopen" and 0 < at < info.steps
+    hand = ROBOT.hand_slice
+    closed = ROBOT.upper[hand]
+    # Recorded whole: the policy's steps (hand commanded shut, from home), then the expert opening it again.
+    assert np.allclose(np.asarray(ep.action[:at])[:, hand], closed)
+    assert np.asarray(ep.action[at:at + 8])[:, hand].mean() < closed.mean()
+    with pytest.raises(ValueError, match="whole attempts"):
+        recorder.Takeover(policy=_closes_at_home, name="closer", steps=(20, 20), recover=True)
