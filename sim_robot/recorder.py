@@ -238,9 +238,10 @@ class Takeover:
     cloning of a policy's filtered rollouts).
 
     With `recover` as well, the expert takes over only when the policy's hand has closed on nothing (the way a
-    learnt controller's failed grasps end): it opens the hand, goes back to its standoff and grasps again, and the
-    attempt is kept whole — the policy's own steps, then the expert's recovery — when the target is lifted and
-    held. Expert demonstrations never close on nothing, so they never show the way out of it."""
+    learnt controller's failed grasps end): it opens the hand, goes back to its standoff and grasps again, and
+    when the target is lifted and held the expert's part is kept, from the hand closed on nothing on (the
+    policy's steps before it led to the miss: teaching them would teach the miss). Expert demonstrations never
+    close on nothing, so they never show the way out of it. The policy's own successes are kept whole."""
 
     policy: Any
     name: str
@@ -330,8 +331,9 @@ def record_attempt(
                         break
             finally:
                 policy.close()
-            if alone:
-                start = 0  # the policy's own steps are the episode
+            # The policy's own steps are the episode — but for a miss, whose steps would teach the miss: from
+            # the hand that closed on nothing on, only the expert's way out is recorded.
+            start = closed_on_nothing_at if closed_on_nothing_at is not None else 0 if alone else start
             summary["takeover_step"] = start
             if closed_on_nothing_at is not None:
                 summary["closed_on_nothing_at"] = closed_on_nothing_at

@@ -272,7 +272,7 @@ def _closes_at_home(seed):
     return ClosesAtHome()
 
 
-def test_a_recovering_takeover_keeps_the_policys_miss_and_the_experts_way_out_of_it(tmp_path):
+def test_a_recovering_takeover_records_the_experts_way_out_of_a_hand_closed_on_nothing(tmp_path):
     from sim_robot.spec import ROBOT
 
     own = recorder.Takeover(policy=_closes_at_home, name="closer", steps=(200, 200), alone=True, recover=True)
@@ -281,11 +281,12 @@ def test_a_recovering_takeover_keeps_the_policys_miss_and_the_experts_way_out_of
     assert report.episodes == 1 and ds.collection["takeover"]["recover"] is True
     ep, info = ds.episode(0), ds.episodes[0]
     at = info.extra["closed_on_nothing_at"]
-    assert info.extra["takeover_phase"] == "reopen" and 0 < at < info.steps
+    assert info.extra["takeover_phase"] == "reopen" and info.extra["takeover_step"] == at > 0
     hand = ROBOT.hand_slice
     closed = ROBOT.upper[hand]
-    # Recorded whole: the policy's steps (hand commanded shut, from home), then the expert opening it again.
-    assert np.allclose(np.asarray(ep.action[:at])[:, hand], closed)
-    assert np.asarray(ep.action[at:at + 8])[:, hand].mean() < closed.mean()
+    # Only the expert's part: it starts with the hand the policy shut on nothing, and opens it again.
+    state, action = np.asarray(ep.state), np.asarray(ep.action)
+    assert state[0, hand].mean() > 0.8 * closed.mean() and ep.head.shape[0] == info.steps == len(action)
+    assert action[:8, hand].mean() < closed.mean() and action[-1, hand].mean() > action[7, hand].mean()
     with pytest.raises(ValueError, match="whole attempts"):
         recorder.Takeover(policy=_closes_at_home, name="closer", steps=(20, 20), recover=True)
