@@ -52,14 +52,16 @@ class EmbeddedBackend:
             return [o for o in objects if self.matcher.fits(request, o)]
         return [self.matcher.best(request, objects)] if objects else []
 
-    def _instruction(self, obj: SeenObject, objects: list[SeenObject]) -> str:
+    def _instruction(self, obj: SeenObject, objects: list[SeenObject], noun: str = "") -> str:
         """The plainest instruction that grounds back to the object among those seen: colour, shape and side,
-        then with its depth, then with its size too (two red cans on the right need "front"/"back")."""
+        then with its depth, then with its size too (two red cans on the right need "front"/"back"). With the
+        prompt's own `noun` (a one-object prompt) the same phrases name the object by it first: "grasp the red
+        cup" proposes "the red cup in the middle", not "the red box" its outline reads as."""
         where = {"right": "on the right", "left": "on the left", "center": "in the middle"}[obj.horizontal]
         depth = {"front": " at the front", "back": " at the back", "middle": ""}[obj.depth]
-        options = [f"Grasp the {obj.colour} {SHAPE_WORD[obj.shape]} {where} of the table.",
-                   f"Grasp the {obj.colour} {SHAPE_WORD[obj.shape]} {where}{depth} of the table.",
-                   f"Grasp the {obj.size} {obj.colour} {SHAPE_WORD[obj.shape]} {where}{depth} of the table."]
+        options = [f"Grasp the {size}{obj.colour} {word} {where}{d} of the table."
+                   for word in ([noun] if noun else []) + [SHAPE_WORD[obj.shape]]
+                   for size, d in (("", ""), ("", depth), (f"{obj.size} ", depth))]
         for text in options:
             if self.matcher.best(parse_request(text), objects) is obj:
                 return text
@@ -107,7 +109,7 @@ class EmbeddedBackend:
         if request.every:
             candidates = surest(candidates, [self.matcher.confidence(request, o) for o in candidates])
         target = grasp_order(candidates)[0]
-        instruction = self._instruction(target, objects)
+        instruction = self._instruction(target, objects, "" if request.every else request.noun)
         raw = (f"request: {request.describe()}; seen: {self._inventory(objects)}; "
                f"fitting: {len(candidates)}{note}; chosen: {target.phrase()}")
         return Answer(instruction, raw)

@@ -424,3 +424,17 @@ def test_colour_split_separates_three_touching_objects_of_three_colours():
     assert len(pieces) == 3
     centres = sorted(float(np.nonzero(p)[1].mean()) for p in pieces)
     assert abs(centres[0] - 50) < 8 and abs(centres[1] - 120) < 8 and abs(centres[2] - 195) < 8, centres
+
+
+def test_a_one_object_prompt_is_proposed_by_its_own_noun_and_grounds_back_to_it(make_planner):
+    scene = generate("unseen-objects", 3, 0)[2]  # the red paper cup: its outline reads as a box
+    with Emulator(scene) as emu:
+        head = emu.render("head")
+        empty = evaluation._empty_table(emu)
+        truth = evaluation._truth_boxes(emu)
+    planner = make_planner(empty)
+    instruction = planner.propose("grasp the red cup", head, head).instruction
+    assert instruction.startswith("Grasp the red cup "), instruction
+    assert evaluation._matched(planner.ground(instruction, head).box, truth)[0] == "red_paper_cup_02"
+    # "All" prompts name each object as the planner sees it: their noun is the kind, not this object.
+    assert " cups " not in planner.propose("grasp all cups", head, head).instruction
