@@ -156,7 +156,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="range FIRST:LAST of the control step at which the expert takes over, drawn per attempt; "
                         "'all': the controller drives whole attempts and those it lifts and holds are recorded "
                         "(its own successes, to fine-tune it on); 'recover': the same, and when its hand closes on "
-                        "nothing the expert opens it and grasps again, the attempt kept whole when it holds")
+                        "nothing the expert opens it and grasps again, its part recorded when it holds")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_collect)
 
