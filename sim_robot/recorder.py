@@ -331,9 +331,10 @@ def record_attempt(
                         break
             finally:
                 policy.close()
-            # The policy's own steps are the episode — but for a miss, whose steps would teach the miss: from
-            # the hand that closed on nothing on, only the expert's way out is recorded.
-            start = closed_on_nothing_at if closed_on_nothing_at is not None else 0 if alone else start
+            if alone:  # the policy's own steps are the episode
+                start = 0
+            if closed_on_nothing_at is not None:  # but not a miss's: they would teach the miss
+                start = closed_on_nothing_at
             summary["takeover_step"] = start
             if closed_on_nothing_at is not None:
                 summary["closed_on_nothing_at"] = closed_on_nothing_at
