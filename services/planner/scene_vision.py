@@ -11,6 +11,7 @@ on the table (right/centre/left, as the paper's prompt orders grasps; front/back
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass, field
 
 import cv2
@@ -27,6 +28,10 @@ WEAK_DIFF_THRESHOLD = 8.0  # ... and, with a picture of the empty table, a brigh
 MIN_AREA_FRACTION = 0.0008  # of the image: smaller regions are noise or specks
 OUTLINE_SHARE = 0.1  # of a faint region held by a thin outline: below it the brightening is light, not an object
 OUTLINE_APART = 4  # [px at half size] ...and it lies this far from every other detection: nearer, it is part of one
+# A faint face: this far (Lab, relative to the table's lightness) from the empty-table picture. The emulator's
+# table differs by 0 from its picture; a camera's noise by a few units, speckle that the 3×3 opening removes.
+LID_DIFF = 4.0
+LID_SPAN = 2  # [px at half size] a lid lies within its object's width, give or take this
 MAX_AREA_FRACTION = 0.2  # of the image: larger regions are the arm or a lighting change, not an object
 
 # Reference colours for naming, sRGB 0–255: the median lit-face colour the detector measured, after white
@@ -165,8 +170,9 @@ class SceneVision:
         self.table = TableModel(background)
         self.categories = categories
 
-    def foreground(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(object-pixel mask, table estimate, workspace mask), all at half size."""
+    def foreground(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+        """(object-pixel mask, table estimate, workspace mask, pixels that differ at all from the empty-table
+        picture — None without one), all at half size."""
         h, w = image.shape[:2]
         small = cv2.resize(image, (w // SCALE, h // SCALE), interpolation=cv2.INTER_AREA)
         table = self.table.estimate(small)
@@ -192,7 +198,11 @@ class SceneVision:
         # A small closing: a 5×5 one bridged the gap between neighbouring objects (detection 90 → 93% on seed-7
         # unseen-object scenes with 3×3).
         fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8)).astype(bool)
-        return fg, table, region
+        changed = None
+        if self.table.background is not None:
+            changed = cv2.morphologyEx(((dist > LID_DIFF) & region).astype(np.uint8), cv2.MORPH_OPEN,
+                                       np.ones((3, 3), np.uint8)) > 0
+        return fg, table, region, changed
 
     @staticmethod
     def _outlined(weak: np.ndarray, thin: np.ndarray, kept: np.ndarray) -> np.ndarray:
@@ -221,7 +231,7 @@ class SceneVision:
     def objects(self, image: np.ndarray) -> list[SeenObject]:
         """The objects on the table, right to left (image x descending)."""
         h, w = image.shape[:2]
-        fg, table, region = self.foreground(image)
+        fg, table, region, changed = self.foreground(image)
         gains = _white_balance(table, region & ~fg)
         count, labels, stats, _ = cv2.connectedComponentsWithStats(fg.astype(np.uint8), connectivity=8)
         small_area = fg.size
@@ -243,12 +253,15 @@ class SceneVision:
                 continue
             for piece in _split_by_colour(labels == i, balanced, MIN_AREA_FRACTION * small_area):
                 parts += _split_by_shape(piece, MIN_AREA_FRACTION * small_area)
-        for part in parts:
-            inner = cv2.erode(part.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
-            rgb, dists = _named_colour(balanced[inner if inner.sum() >= 8 else part])
+        # The colour is read from what differs clearly from the table: a faint lid is the brightest part of its
+        # object, and the brightest pixels name the colour.
+        whole = _with_lids(parts, changed & ~fg) if changed is not None else parts
+        for coloured, part in zip(parts, whole):
+            inner = cv2.erode(coloured.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+            rgb, dists = _named_colour(balanced[inner if inner.sum() >= 8 else coloured])
             # A pattern's colours vote together, and the one a person names (the base of a red-striped bottle)
             # may lose to the other: each of two distinct colours names the object too.
-            for cluster in _two_colours(part, balanced):
+            for cluster in _two_colours(coloured, balanced):
                 dists = np.minimum(dists, _named_colour(balanced[cluster])[1] + SECOND_COLOUR_COST)
             full = cv2.resize(part.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
             ys, xs = np.nonzero(full)
@@ -274,6 +287,31 @@ SPLIT_COHERENCE = 0.7  # share of a cluster in its largest piece: below it the t
 # must raise the mean solidity by this much (grounding 0 to +5.4 points on the nine sets of seeds 0-2, disco
 # most; 0, 0.02 and 0.1 gained less on seeds 0-1).
 SPLIT_CONVEXITY_GAIN = 0.05
+
+
+def _with_lids(parts: list[np.ndarray], faint: np.ndarray) -> list[np.ndarray]:
+    """Each object with the faint face it carries: a region that differs from the empty table only a little
+    (a white lid lit like the table, darker or brighter), touching this object and no other, where a top face
+    shows — above the object's centre and within its width (the head camera looks down on an object's top
+    above its sides; shadows fall around its foot, and a faint gap between two objects touches both)."""
+    count, labels = cv2.connectedComponents(faint.astype(np.uint8), connectivity=8)
+    if count <= 1 or not parts:
+        return parts
+    kernel = np.ones((3, 3), np.uint8)
+    touching = [set(np.unique(labels[cv2.dilate(p.astype(np.uint8), kernel) > 0])) - {0} for p in parts]
+    owners = Counter(lab for touched in touching for lab in touched)
+    rows = np.arange(faint.shape[0])[:, None]
+    cols = np.arange(faint.shape[1])[None, :]
+    grown = []
+    for part, touched in zip(parts, touching):
+        mine = [lab for lab in touched if owners[lab] == 1]
+        if mine:
+            ys, xs = np.nonzero(part)
+            lid = (np.isin(labels, mine) & (rows < ys.mean())
+                   & (cols >= xs.min() - LID_SPAN) & (cols <= xs.max() + LID_SPAN))
+            part = part | lid
+        grown.append(part)
+    return grown
 
 
 def _named_colour(pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -366,6 +366,23 @@ def test_a_white_object_on_the_white_table_is_found_by_its_outline(make_planner,
     assert np_iou(found.box, truth["white_capsule_toy_01"]) >= 0.5
 
 
+@pytest.mark.parametrize("split, seed, index, name, instruction", [
+    ("unseen-lightings", 0, 4, "white_yogurt_04", "Grasp the white yogurt on the right."),  # under the lamp
+    ("unseen-objects", 1, 18, "blue_can_01", "Grasp the blue can in the middle."),
+])
+def test_a_faint_lid_is_part_of_the_object_it_tops(make_planner, split, seed, index, name, instruction):
+    """A white lid differs from the empty table by a few Lab units only — lit like the table, here darker than
+    it — so the object was found without its top (IoU 0.25 and 0.62) and the instruction grounded short of it
+    or on another object. Its colour is still read from its body: the blue can stays blue under its white lid."""
+    from services.planner.language import np_iou
+
+    scene = generate(split, index + 1, seed)[index]
+    with Emulator(scene) as emu:
+        head, empty, truth = emu.render("head"), evaluation._empty_table(emu), evaluation._truth_boxes(emu)
+    found = make_planner(empty).ground(instruction, head)
+    assert np_iou(found.box, truth[name]) >= 0.8
+
+
 def test_a_box_whose_faces_the_disco_light_colours_differently_stays_one_object():
     """Coloured spots light a milk carton's top and front differently: two colour clusters, each a coherent
     piece, were taken for two objects (IoU 0.40 and 0.56 with the carton); the pieces are no more convex than the box."""
