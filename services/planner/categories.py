@@ -39,13 +39,15 @@ MODEL_PATH = Path(__file__).with_name("data") / "categories.json"
 SILHOUETTE_FEATURES = ("aspect", "fill", "circularity", "solidity", "height_over_width", "log_area", "y", "x",
                        "top_width", "bottom_width", "width_spread", "ellipse_overlap", "notch_depth",
                        "corners", "straight_share", "hu2", "hu3")  # fmt: skip
-FEATURE_NAMES = SILHOUETTE_FEATURES + ("lit_share", "lit_height", "lit_top_band")
-# The model averages a softmax on the silhouette alone with one on all the features: the lit faces are lost where
-# an object's lit top is as white as the table (a white bottle, read as a capsule with them), and the average
-# keeps the outline's vote there. Zero-shot on unseen objects (seeds 0 / 1 / 7) 0.62 / 0.56 / 0.54 with the
-# silhouette, 0.70 / 0.72 / 0.68 with the lit faces, 0.73 / 0.72 / 0.67 averaged; unseen lightings 0.50 / 0.50
-# / 0.56 (docs/planner.md).
-VIEWS = (SILHOUETTE_FEATURES, FEATURE_NAMES)
+BODY_FEATURES = tuple(f"body_{name}" for name in SILHOUETTE_FEATURES)
+FEATURE_NAMES = SILHOUETTE_FEATURES + ("lit_share", "lit_height", "lit_top_band") + BODY_FEATURES
+# The model averages a softmax on the silhouette of the object's body alone with one on the whole object's
+# silhouette and lit faces. The body is what differs clearly from the table, without a faint lid the detector adds
+# (`scene_vision._with_lids`): a can's white lid makes it one more lidded cylinder, its body alone keeps the
+# outline the seen cans have. With the whole silhouette as the first view instead, zero-shot on unseen objects
+# (seeds 0 / 1 / 7) was 0.68 / 0.72 / 0.71 and "all drinks" fell 83 → 68 % of proposals; with the body 0.71 /
+# 0.73 / 0.69, unseen lightings 0.59 (docs/planner.md).
+VIEWS = (BODY_FEATURES, SILHOUETTE_FEATURES + ("lit_share", "lit_height", "lit_top_band"))
 CORNER_TOLERANCE = 0.02  # of the perimeter: the fitted polygon's largest distance from the outline
 STRAIGHT_EDGE = 0.3  # an edge of the fitted polygon counts as straight when longer than this × √area
 LIT_LEVEL = 0.85  # of the object's bright lightness (its 95th percentile): a pixel at least this bright is lit
@@ -70,9 +72,15 @@ def _lit_faces(mask: np.ndarray, rgb: np.ndarray) -> tuple[float, float, float]:
             float((lit & band).sum()) / max(float(band.sum()), 1.0))
 
 
-def region_features(mask: np.ndarray, rgb: np.ndarray) -> np.ndarray:
+def region_features(mask: np.ndarray, rgb: np.ndarray, body: np.ndarray | None = None) -> np.ndarray:
     """FEATURE_NAMES of one region: `mask` bool at the detection scale, `rgb` the (white-balanced) image it was
-    found in, at the same scale."""
+    found in, at the same scale, `body` the part of the mask that differs clearly from the table (default: all)."""
+    whole = _region_features(mask, rgb)
+    own = whole if body is None else _region_features(body, rgb)
+    return np.concatenate([whole, own[:len(SILHOUETTE_FEATURES)]])
+
+
+def _region_features(mask: np.ndarray, rgb: np.ndarray) -> np.ndarray:
     m = mask.astype(np.uint8)
     contours, _ = cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     contour = max(contours, key=cv2.contourArea)

@@ -266,7 +266,7 @@ class SceneVision:
             full = cv2.resize(part.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
             ys, xs = np.nonzero(full)
             box = np.array([xs.min(), ys.min(), xs.max() + 1, ys.max() + 1], dtype=np.float64)
-            features = region_features(part, balanced)
+            features = region_features(part, balanced, coloured)
             probs = {}
             if self.categories is not None:
                 p = self.categories.probabilities(features)[0]

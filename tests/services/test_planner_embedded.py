@@ -9,7 +9,7 @@ from services.planner.core import Planner
 from services.planner.embedded_backend import EmbeddedBackend
 from services.planner.embedding import Embedder
 from services.planner.language import parse_request
-from services.planner.workspace import DEFAULT_WORKSPACE
+from services.planner.workspace import DEFAULT_WORKSPACE, crop_to_workspace
 from sim_robot.emulator import Emulator
 from sim_robot.splits import generate
 
@@ -326,7 +326,6 @@ def test_the_same_image_gives_the_same_objects_every_time():
     """k-means++ draws its first centres at random: unseeded, one image's objects could come out split or named
     differently from one call to the next."""
     from services.planner.scene_vision import SceneVision
-    from services.planner.workspace import crop_to_workspace
 
     scene = generate("unseen-lightings", 9, 0)[8]
     with Emulator(scene) as emu:
@@ -342,7 +341,6 @@ def test_two_boxes_pressed_together_are_two_objects():
     half its depth and two deeper down; split there, each box is found (IoU 0.32 → 0.72 and 0.78)."""
     from services.planner.language import np_iou
     from services.planner.scene_vision import SceneVision
-    from services.planner.workspace import crop_to_workspace
 
     scene = generate("unseen-lightings", 1, 0)[0]
     with Emulator(scene) as emu:
@@ -383,12 +381,30 @@ def test_a_faint_lid_is_part_of_the_object_it_tops(make_planner, split, seed, in
     assert np_iou(found.box, truth[name]) >= 0.8
 
 
+@pytest.mark.parametrize("seed, index", [(1, 18), (2, 13)])
+def test_a_can_found_with_its_white_lid_is_still_read_as_a_can(seed, index):
+    """With its lid the can is one more lidded cylinder, like a yogurt or a jar; the seen cans' bodies have the
+    outline it keeps without the lid, which the category model's first view reads (p(can) 0.39 and 0.27 from
+    the whole silhouette, "all drinks" 83 → 68 % of proposals on seed 0)."""
+    from services.planner.categories import CategoryModel
+    from services.planner.language import np_iou
+    from services.planner.scene_vision import SceneVision
+
+    scene = generate("unseen-objects", index + 1, seed)[index]
+    with Emulator(scene) as emu:
+        head, empty, truth = emu.render("head"), evaluation._empty_table(emu), evaluation._truth_boxes(emu)
+    vision = SceneVision(DEFAULT_WORKSPACE, empty, CategoryModel.load())
+    can = max(vision.objects(crop_to_workspace(head, DEFAULT_WORKSPACE)),
+              key=lambda o: np_iou(o.box, truth["blue_can_01"]))
+    assert np_iou(can.box, truth["blue_can_01"]) >= 0.9  # lid and body
+    assert max(can.category_probs, key=can.category_probs.get) == "can" and can.category_probs["can"] >= 0.5
+
+
 def test_a_box_whose_faces_the_disco_light_colours_differently_stays_one_object():
     """Coloured spots light a milk carton's top and front differently: two colour clusters, each a coherent
     piece, were taken for two objects (IoU 0.40 and 0.56 with the carton); the pieces are no more convex than the box."""
     from services.planner.language import np_iou
     from services.planner.scene_vision import SceneVision
-    from services.planner.workspace import crop_to_workspace
 
     scene = generate("unseen-lightings", 25, 0)[24]
     with Emulator(scene) as emu:
@@ -405,7 +421,6 @@ def test_straight_edges_and_corners_tell_boxes_and_balls_apart():
     from services.planner.categories import CategoryModel
     from services.planner.language import np_iou
     from services.planner.scene_vision import SceneVision
-    from services.planner.workspace import crop_to_workspace
 
     kinds, model = {"box": "box", "juice_box": "box", "ball": "ball"}, CategoryModel.load()
     scenes = generate("unseen-objects", 8, 0)
