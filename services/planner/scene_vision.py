@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 
 from .categories import CategoryModel, region_features
-from .colour_naming import COLOUR_NAMES, colour_scores
+from .colour_naming import ACHROMATIC, COLOUR_NAMES, colour_scores
 from .workspace import region_mask, region_pixels
 
 SCALE = 2  # detection runs on a half-size image: ~4× faster, objects are still ≥10 px across
@@ -263,6 +263,10 @@ class SceneVision:
             # may lose to the other: each of two distinct colours names the object too.
             for cluster in _two_colours(coloured, balanced):
                 dists = np.minimum(dists, _named_colour(balanced[cluster])[1] + SECOND_COLOUR_COST)
+            if part is not coloured and COLOUR_NAMES[int(np.argmin(dists))] in ACHROMATIC:
+                # A white can's shaded body reads grey; with its lid, which only a white or grey object's
+                # colour can take, it is the white the lid shows.
+                dists = np.minimum(dists, _named_colour(balanced[part])[1] + SECOND_COLOUR_COST)
             full = cv2.resize(part.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
             ys, xs = np.nonzero(full)
             box = np.array([xs.min(), ys.min(), xs.max() + 1, ys.max() + 1], dtype=np.float64)

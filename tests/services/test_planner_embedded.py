@@ -367,11 +367,13 @@ def test_a_white_object_on_the_white_table_is_found_by_its_outline(make_planner,
 @pytest.mark.parametrize("split, seed, index, name, instruction", [
     ("unseen-lightings", 0, 4, "white_yogurt_04", "Grasp the white yogurt on the right."),  # under the lamp
     ("unseen-objects", 1, 18, "blue_can_01", "Grasp the blue can in the middle."),
+    ("unseen-objects", 2, 15, "white_can_01", "Grasp the white can in the middle."),  # its shaded body reads grey
 ])
 def test_a_faint_lid_is_part_of_the_object_it_tops(make_planner, split, seed, index, name, instruction):
     """A white lid differs from the empty table by a few Lab units only — lit like the table, here darker than
     it — so the object was found without its top (IoU 0.25 and 0.62) and the instruction grounded short of it
-    or on another object. Its colour is still read from its body: the blue can stays blue under its white lid."""
+    or on another object. Its colour is still read from its body — the blue can stays blue under its white lid —
+    but a body that reads white, grey or black may also take the lid's colour: the white can's body is grey."""
     from services.planner.language import np_iou
 
     scene = generate(split, index + 1, seed)[index]
