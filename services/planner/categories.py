@@ -76,7 +76,7 @@ def region_features(mask: np.ndarray, rgb: np.ndarray, body: np.ndarray | None =
     """FEATURE_NAMES of one region: `mask` bool at the detection scale, `rgb` the (white-balanced) image it was
     found in, at the same scale, `body` the part of the mask that differs clearly from the table (default: all)."""
     whole = _region_features(mask, rgb)
-    own = whole if body is None else _region_features(body, rgb)
+    own = whole if body is None or body is mask else _region_features(body, rgb)
     return np.concatenate([whole, own[:len(SILHOUETTE_FEATURES)]])
 
 

@@ -264,8 +264,8 @@ class SceneVision:
             for cluster in _two_colours(coloured, balanced):
                 dists = np.minimum(dists, _named_colour(balanced[cluster])[1] + SECOND_COLOUR_COST)
             if part is not coloured and COLOUR_NAMES[int(np.argmin(dists))] in ACHROMATIC:
-                # A white can's shaded body reads grey; with its lid, which only a white or grey object's
-                # colour can take, it is the white the lid shows.
+                # A white can's shaded body reads grey, its lid white: a body without a hue may be named by the
+                # whole object's colour too; a coloured body keeps its own (a blue can under a white lid).
                 dists = np.minimum(dists, _named_colour(balanced[part])[1] + SECOND_COLOUR_COST)
             full = cv2.resize(part.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
             ys, xs = np.nonzero(full)
