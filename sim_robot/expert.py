@@ -579,7 +579,10 @@ def run_episode(
 
 
 # ------------------------------------------------------------------------------------------------ placing
-DROP_ZONE = np.array([0.3, -0.45, 0.25])
+# Above the table's right edge, outside the head camera's workspace (DEFAULT_WORKSPACE), as a real workcell's bin
+# would be: a dropped object rolls a little, and from (0.3, -0.45) an orange bottle rolled back into the workspace,
+# where the completion check rightly saw it still on the table ("grasp the orange bottle" never done).
+DROP_ZONE = np.array([0.2, -0.65, 0.25])
 
 
 def plan_place(emulator: Emulator, steps_move: int = 30, steps_open: int = 8, steps_home: int = 30) -> np.ndarray:
