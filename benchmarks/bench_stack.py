@@ -1,6 +1,7 @@
 """The whole loop on the offline defaults, scene after scene: how often a prompt ends with the target carried away.
 
-Each scene of a split is loaded into an emulated robot (lockstep) and the prompt "grasp the <colour> <category>"
+Each scene of a split is loaded into an emulated robot (lockstep) — first cleared, so the orchestrator hands the
+planner its picture of the empty table, as at a real workcell's set-up (`--no-background`: no picture) — and the prompt "grasp the <colour> <category>"
 of its target goes to the orchestrator, which drives the embedded planner, the classical perception and the
 shipped controller (all in-process, as `local` dependencies). After the task, the emulator's ground truth says
 whether the target really was carried away (moved ≥ 15 cm), so the orchestrator's own verdict — the planner's
@@ -19,7 +20,7 @@ import time
 
 import numpy as np
 
-from services.cli.demo import REMOVED_M, default_prompt
+from services.cli.demo import REMOVED_M, default_prompt, load_set_up
 
 
 def main() -> None:
@@ -30,6 +31,7 @@ def main() -> None:
     ap.add_argument("--max-grasps", type=int, default=1, help="grasps per task (1: the prompt names one object)")
     ap.add_argument("--attempts", type=int, default=3, help="attempts per grasp, as the paper's @3")
     ap.add_argument("--no-robot-masks", action="store_true", help="do not tell the tracker where the robot is")
+    ap.add_argument("--no-background", action="store_true", help="give the planner no picture of the empty table")
     ap.add_argument("--resolution", default="", help="camera size WxH (default: the robot spec's 640x480)")
     ap.add_argument("--out", default="")
     args = ap.parse_args()
@@ -39,7 +41,6 @@ def main() -> None:
     from services.orchestrator.store import MemoryTaskStore
     from services.registry import resolve
     from sim_robot.recorder import parse_resolution
-    from sim_robot.scene import scenes_to_data
     from sim_robot.splits import generate
 
     size = {}
@@ -54,7 +55,8 @@ def main() -> None:
     rows = []
     try:
         for i, scene in enumerate(generate(args.split, args.episodes, args.seed)):
-            robot.load_scene(json.dumps(scenes_to_data([scene])[0]), seed=args.seed + i)
+            load_set_up(robot, (lambda: None) if args.no_background else orchestrator.capture_background, scene,
+                        args.seed + i)
             before = {o.name: o.position for o in robot.ground_truth().objects}
             t0 = time.perf_counter()
             task = orchestrator.submit(default_prompt(scene))
@@ -87,7 +89,7 @@ def main() -> None:
     steps = sum(r["control_steps"] for r in rows)
     summary = {
         "split": args.split, "episodes": n, "resolution": args.resolution or "640x480", "seed": args.seed, "attempts_per_grasp": args.attempts,
-        "robot_masks": not args.no_robot_masks,
+        "robot_masks": not args.no_robot_masks, "background_picture": not args.no_background,
         "carried_rate": len(carried) / n,
         "carried_at": {str(k): sum(r["carried"] and (r["verified_at"] or 99) <= k for r in rows) / n
                        for k in range(1, args.attempts + 1)},

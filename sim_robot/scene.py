@@ -343,6 +343,10 @@ class Scene(_Model):
                 return obj
         raise unknown_name("object", name, [o.name for o in self.objects])
 
+    def cleared(self) -> Scene:
+        """The same table, lighting and cameras with no object on it: the workcell's set-up picture."""
+        return self.model_copy(update={"objects": [], "target": None})
+
     @property
     def target_object(self) -> SceneObject | None:
         return None if self.target is None else self.object(self.target)

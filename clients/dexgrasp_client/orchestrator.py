@@ -23,6 +23,7 @@ from .channel import Caller, open_channel
 from .v1 import common_pb2 as cpb
 from .v1 import orchestrator_pb2 as pb
 from .v1 import orchestrator_pb2_grpc
+from .planner import Background
 
 SERVICE = "dexgrasp.v1.OrchestratorService"
 
@@ -156,6 +157,7 @@ class OrchestratorAPI(Protocol):
     def list(self, limit: int = 50, status: TaskStatus | None = None) -> list[Task]: ...
     def cancel(self, task_id: str) -> Task: ...
     def events(self, task_id: str, after_sequence: int = 0) -> Iterator[TaskEvent]: ...
+    def capture_background(self) -> Background: ...  # the table cleared, no task running
     def close(self) -> None: ...
 
 
@@ -188,6 +190,10 @@ class OrchestratorClient:
         request = pb.StreamEventsRequest(task_id=task_id, after_sequence=after_sequence)
         for msg in self._call.stream(self._stub.StreamEvents, request):
             yield TaskEvent.from_proto(msg)
+
+    def capture_background(self) -> Background:
+        # Not retried: the table may have changed since, and a picture with objects on it would be wrong.
+        return Background.from_proto(self._call(self._stub.CaptureBackground, pb.CaptureBackgroundRequest()))
 
     def close(self) -> None:
         self._call.close()

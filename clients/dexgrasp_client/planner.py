@@ -107,6 +107,26 @@ class Completion:
         return cls(msg.done, msg.reasoning, Trace.from_proto(msg.trace))
 
 
+@dataclass(frozen=True)
+class Background:
+    """The planner's picture of the empty table (workcell set-up), as it stands after a change. `used`: the
+    backend compares scenes with it (the embedded planner does; a VLM sees each scene alone)."""
+
+    held: bool
+    used: bool
+    backend: str
+    width: int = 0
+    height: int = 0
+
+    def to_proto(self) -> pb.Background:
+        return pb.Background(held=self.held, used=self.used, backend=self.backend, width=self.width,
+                             height=self.height)
+
+    @classmethod
+    def from_proto(cls, msg: pb.Background) -> "Background":
+        return cls(msg.held, msg.used, msg.backend, msg.width, msg.height)
+
+
 class PlannerAPI(Protocol):
     """The paper's four planner sub-tasks (§4.1, Appendix A), locally or over gRPC."""
 
@@ -114,11 +134,13 @@ class PlannerAPI(Protocol):
     def ground(self, instruction: str, head: np.ndarray) -> Grounding: ...
     def verify(self, instruction: str, head: np.ndarray, wrist: np.ndarray) -> Verification: ...
     def check_completion(self, prompt: str, initial_head: np.ndarray, current_head: np.ndarray) -> Completion: ...
+    def set_background(self, head: np.ndarray | None) -> Background: ...  # None: forget the picture
     def close(self) -> None: ...
 
 
 class PlannerClient:
-    """`PlannerAPI` over gRPC. Every sub-task is a pure function of its inputs, so all calls are idempotent."""
+    """`PlannerAPI` over gRPC. Every sub-task is a pure function of its inputs and the set-up picture, and
+    setting the same picture twice changes nothing, so all calls are idempotent."""
 
     def __init__(self, target: str, *, token: str | None = None, timeout_s: float = 120.0,
                  image_encoding: int = cpb.IMAGE_ENCODING_RGB8) -> None:
@@ -147,6 +169,11 @@ class PlannerClient:
         request = pb.CheckCompletionRequest(prompt=prompt, initial_head=self._image(initial_head, "head"),
                                             current_head=self._image(current_head, "head"))
         return Completion.from_proto(self._call(self._stub.CheckCompletion, request, idempotent=True))
+
+    def set_background(self, head: np.ndarray | None) -> Background:
+        request = (pb.SetBackgroundRequest(clear=True) if head is None
+                   else pb.SetBackgroundRequest(head=self._image(head, "head")))
+        return Background.from_proto(self._call(self._stub.SetBackground, request, idempotent=True))
 
     def close(self) -> None:
         self._call.close()

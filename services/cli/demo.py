@@ -1,8 +1,9 @@
 """`dexgrasp demo`: the whole stack grasping in the emulator on the offline defaults, every part its own process.
 
 The robot driver (MuJoCo emulator), planner (embedded), perception (classical), controller (the shipped
-checkpoint) and orchestrator start as services on loopback, as `dexgrasp up` starts them. The demo loads an
-unseen-objects clutter scene into the robot, POSTs a prompt to the orchestrator's HTTP API and prints the
+checkpoint) and orchestrator start as services on loopback, as `dexgrasp up` starts them. The demo sets up the
+workcell as a person would: the scene's table cleared and pictured for the planner (the orchestrator's
+`POST /v1/background`), then an unseen-objects clutter scene placed on it. It POSTs a prompt to the orchestrator's HTTP API and prints the
 task's events as they stream back (Server-Sent Events), while it records the head camera. Afterwards it reads
 the emulator's ground truth, so the summary says whether the target really was carried away from where it
 stood — the check the planner's own verification cannot make. The output directory gets `head.mp4`, `events.jsonl` and
@@ -16,6 +17,7 @@ import json
 import threading
 import time
 from pathlib import Path
+from typing import Any, Callable
 
 import numpy as np
 
@@ -46,11 +48,21 @@ def default_prompt(scene) -> str:
     return f"grasp the {target.color_name} {target.category.replace('_', ' ')}"
 
 
+def load_set_up(robot, capture_background: Callable[[], Any], scene, seed: int):
+    """Loads `scene` as a person sets up a real workcell: the table cleared first (the scene's table and light,
+    no objects) and pictured for the planner through `capture_background` (the orchestrator's), then the
+    objects placed. Returns the robot's `LoadSceneResult` of the full scene."""
+    from sim_robot.scene import scenes_to_data
+
+    robot.load_scene(json.dumps(scenes_to_data([scene.cleared()])[0]), seed=seed)
+    capture_background()
+    return robot.load_scene(json.dumps(scenes_to_data([scene])[0]), seed=seed)
+
+
 def run_demo(args: argparse.Namespace) -> int:
     import httpx
 
     from dexgrasp_client.robot import RobotClient
-    from sim_robot.scene import scenes_to_data
     from sim_robot.splits import generate
 
     from .stack import Stack
@@ -73,15 +85,17 @@ def run_demo(args: argparse.Namespace) -> int:
     stop = threading.Event()
     recorder = threading.Thread(target=_record, args=(robot, frames, stop), daemon=True)
     try:
-        loaded = robot.load_scene(json.dumps(scenes_to_data([scene])[0]), seed=args.seed)
-        start = robot.ground_truth().object(scene.target).position
-        print(f"stack up in {time.monotonic() - t0:.0f} s; scene {loaded.scene_id}: {len(loaded.object_names)} "
-              f"objects; prompt {prompt!r}", flush=True)
-        frames.append(loaded.observation.head)
-        recorder.start()
         base = f"http://127.0.0.1:{addresses['orchestrator'].http_port}"
         with httpx.Client(base_url=base, timeout=httpx.Timeout(30.0, read=None)) as http, \
                 open(out / "events.jsonl", "w") as log:
+            capture = (lambda: None) if args.no_background else (
+                lambda: http.post("/v1/background").raise_for_status())
+            loaded = load_set_up(robot, capture, scene, args.seed)
+            start = robot.ground_truth().object(scene.target).position
+            print(f"stack up in {time.monotonic() - t0:.0f} s; scene {loaded.scene_id}: {len(loaded.object_names)} "
+                  f"objects; prompt {prompt!r}", flush=True)
+            frames.append(loaded.observation.head)
+            recorder.start()
             reply = http.post("/v1/tasks", json={"prompt": prompt, "max_grasps": args.max_grasps})
             reply.raise_for_status()
             task_id = reply.json()["task_id"]
@@ -119,5 +133,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--prompt", default="", help="default: 'grasp the <colour> <category>' of the scene's target")
     p.add_argument("--max-grasps", type=int, default=2, help="grasps the task may take before it gives up")
     p.add_argument("--realtime", action="store_true", help="run the emulator at 20 Hz wall clock")
+    p.add_argument("--no-background", action="store_true",
+                   help="give the planner no picture of the empty table (it estimates the table per image)")
     p.add_argument("--out", default="runs/demo")
     p.set_defaults(func=run_demo)

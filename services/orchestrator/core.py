@@ -16,9 +16,9 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from dexgrasp_client.errors import Cancelled, DexgraspError, InvalidArgument, ResourceExhausted
+from dexgrasp_client.errors import Cancelled, DexgraspError, FailedPrecondition, InvalidArgument, ResourceExhausted
 from dexgrasp_client.orchestrator import Task, TaskEvent, TaskStatus
-from dexgrasp_client.planner import MAX_PROMPT_CHARS
+from dexgrasp_client.planner import MAX_PROMPT_CHARS, Background
 
 from .loop import GraspLoop, LoopSettings, Services
 from .store import TaskStore
@@ -57,6 +57,7 @@ class Orchestrator:
         self._cancel: set[str] = set()
         self._runs = 0
         self._lock = threading.Lock()  # submit's key check and enqueue, cancel's status change
+        self._robot_busy = threading.Lock()  # held while a task runs, or while the empty table is pictured
         self._recover()
         self._worker = threading.Thread(target=self._work, name="orchestrator-tasks", daemon=True)
         self._worker.start()
@@ -129,6 +130,18 @@ class Orchestrator:
                     yield event
                 return
 
+    def capture_background(self) -> Background:
+        """Workcell set-up: the table is cleared (the robot at home), so the head camera's view now is the
+        planner's picture of the empty table. Refused while a task runs: its objects would be in the picture."""
+        if not self._robot_busy.acquire(blocking=False):
+            raise FailedPrecondition("a task is running: the table is not empty; capture the background between "
+                                     "tasks, with the table cleared")
+        try:
+            head = self.services.robot.observe(include_images=True).head
+            return self.services.planner.set_background(head)
+        finally:
+            self._robot_busy.release()
+
     def close(self) -> None:
         with self._lock:
             self._cancel.update(t.task_id for t in self.store.list(LIST_LIMIT, TaskStatus.RUNNING))
@@ -174,7 +187,8 @@ class Orchestrator:
                              cancelled=lambda t=task_id: t in self._cancel, save=lambda t=task: self._save(t),
                              run_index=self._runs)
             try:
-                status, error = loop.run(task)
+                with self._robot_busy:
+                    status, error = loop.run(task)
             except Cancelled:
                 status, error = TaskStatus.CANCELLED, "cancelled while running"
             except DexgraspError as exc:

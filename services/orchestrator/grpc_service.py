@@ -37,6 +37,9 @@ class OrchestratorServicer(orchestrator_pb2_grpc.OrchestratorServiceServicer):
                 return
             yield event.to_proto()
 
+    def CaptureBackground(self, request, context):
+        return self.orchestrator.capture_background().to_proto()
+
 
 def add_to_server(server: grpc.Server, orchestrator: Orchestrator) -> None:
     orchestrator_pb2_grpc.add_OrchestratorServiceServicer_to_server(OrchestratorServicer(orchestrator), server)

@@ -3,6 +3,7 @@
     curl -X POST http://127.0.0.1:8056/v1/tasks -H 'content-type: application/json' \\
          -d '{"prompt": "grasp all bottles"}'
     curl -N http://127.0.0.1:8056/v1/tasks/TASK_ID/events        # past events, then live ones, until it ends
+    curl -X POST http://127.0.0.1:8056/v1/background             # set-up: the table cleared, no task running
 
 Each SSE message has `id` (the event's sequence; a reconnecting client sends it back as Last-Event-ID and
 misses nothing), `event` (its kind) and `data` (the event as JSON, masks as run lengths).
@@ -65,3 +66,9 @@ def add_routes(app: FastAPI, orchestrator: Orchestrator) -> None:
         # A sync iterator: Starlette runs it in the thread pool, so the waiting never blocks the event loop.
         return StreamingResponse(_sse(stream), media_type="text/event-stream",
                                  headers={"Cache-Control": "no-cache"})
+
+    @app.post("/v1/background", tags=["orchestrator"])
+    async def capture_background() -> dict[str, Any]:
+        """Workcell set-up, with the table cleared and no task running: the head camera's view now becomes the
+        planner's picture of the empty table (409 while a task runs)."""
+        return (await run_in_threadpool(orchestrator.capture_background)).__dict__

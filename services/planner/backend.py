@@ -32,6 +32,8 @@ class PlannerBackend(Protocol):
     def verify(self, instruction: str, head: np.ndarray, wrist: np.ndarray) -> Answer: ...  # value: Judgement
     def check_completion(self, prompt: str, initial_head: np.ndarray,
                          current_head: np.ndarray) -> Answer: ...  # value: Judgement
+    # The empty table's picture (None: none); returns whether the backend compares scenes with it.
+    def set_background(self, head: np.ndarray | None) -> bool: ...
     def close(self) -> None: ...
 
 

@@ -11,7 +11,8 @@ import numpy as np
 
 from dexgrasp_client import codec
 from dexgrasp_client.errors import InvalidArgument
-from dexgrasp_client.planner import MAX_PROMPT_CHARS, Completion, Grounding, Proposal, Trace, Verification
+from dexgrasp_client.planner import (MAX_PROMPT_CHARS, Background, Completion, Grounding, Proposal, Trace,
+                                     Verification)
 
 from .backend import Answer, PlannerBackend
 from .prompts import PROMPT_VERSION
@@ -81,6 +82,14 @@ class Planner:
         start = time.perf_counter()
         answer = self.backend.check_completion(prompt, initial, current)
         return Completion(bool(answer.value.value), answer.value.reasoning, self._trace(answer, start))
+
+    def set_background(self, head: np.ndarray | None) -> Background:
+        """The head camera's view of the empty table (robot at home), uncropped: the backend's own table region
+        decides what it compares. None forgets it."""
+        image = None if head is None else _check_image(head, "head")
+        used = self.backend.set_background(image)
+        h, w = image.shape[:2] if image is not None else (0, 0)
+        return Background(image is not None, used, self.backend.name, w, h)
 
     def close(self) -> None:
         self.backend.close()

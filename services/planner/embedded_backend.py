@@ -33,7 +33,7 @@ class EmbeddedBackend:
     def __init__(self, workspace: tuple[float, float, float, float], *, background: np.ndarray | None = None,
                  embedder: Embedder | None = None) -> None:
         categories = CategoryModel.load() if MODEL_PATH.is_file() else None
-        self.vision = SceneVision(workspace, background, categories)
+        self.vision = SceneVision(workspace, background, categories)  # replaced whole by set_background
         self.embedder = embedder or Embedder()
         self.matcher = (Matcher(self.embedder, dict(categories.words), dict(categories.members)) if categories
                         else Matcher(self.embedder))
@@ -153,6 +153,11 @@ class EmbeddedBackend:
         else:
             reasoning = f"Still on the table: {'; '.join(o.phrase() for o in left)}"
         return Answer(Judgement(done, reasoning), f"{reasoning}: {done}.")
+
+    def set_background(self, head: np.ndarray | None) -> bool:
+        # A new SceneVision, not a changed one: a sub-task running on another thread keeps the one it began with.
+        self.vision = self.vision.with_background(head)
+        return True
 
     def close(self) -> None:
         pass

@@ -5,6 +5,7 @@ from __future__ import annotations
 import grpc
 
 from dexgrasp_client import codec
+from dexgrasp_client.errors import InvalidArgument
 from dexgrasp_client.v1 import planner_pb2 as pb
 from dexgrasp_client.v1 import planner_pb2_grpc
 
@@ -36,6 +37,12 @@ class PlannerServicer(planner_pb2_grpc.PlannerServiceServicer):
     def CheckCompletion(self, request, context):
         return self.planner.check_completion(request.prompt, _image(request, "initial_head"),
                                              _image(request, "current_head")).to_proto()
+
+
+    def SetBackground(self, request, context):
+        if request.HasField("head") == request.clear:
+            raise InvalidArgument("SetBackground: give exactly one of head (the empty table's picture) or clear")
+        return self.planner.set_background(_image(request, "head")).to_proto()
 
 
 def add_to_server(server: grpc.Server, planner: Planner) -> None:

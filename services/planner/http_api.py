@@ -2,6 +2,7 @@
 
     curl -F prompt='clear the table' -F initial_head=@head.png -F current_head=@head.png localhost:8052/v1/propose
     curl -F instruction='grasp the red can' -F head=@head.png localhost:8052/v1/ground
+    curl -X PUT -F head=@empty_table.png localhost:8052/v1/background    # workcell set-up; DELETE forgets it
 """
 
 from __future__ import annotations
@@ -11,10 +12,10 @@ from typing import Annotated
 
 from fastapi import FastAPI, File, Form, UploadFile
 from fastapi.concurrency import run_in_threadpool
-from pydantic import BaseModel
+from pydantic import BaseModel, Field
 
 from dexgrasp_client import codec
-from dexgrasp_client.planner import Trace
+from dexgrasp_client.planner import Background, Trace
 
 from .core import Planner
 
@@ -49,6 +50,18 @@ class CompletionOut(BaseModel):
     done: bool
     reasoning: str
     trace: TraceModel
+
+
+class BackgroundOut(BaseModel):
+    held: bool = Field(description="a picture of the empty table is held")
+    used: bool = Field(description="the backend compares scenes with it (embedded: yes; a VLM: no)")
+    backend: str
+    width: int
+    height: int
+
+
+def _background(state: Background) -> BackgroundOut:
+    return BackgroundOut(**state.__dict__)
 
 
 def _trace(trace: Trace) -> TraceModel:
@@ -88,3 +101,13 @@ def add_routes(app: FastAPI, planner: Planner) -> None:
         a, b = await asyncio.gather(_read(initial_head, "initial_head"), _read(current_head, "current_head"))
         out = await run_in_threadpool(planner.check_completion, prompt, a, b)
         return CompletionOut(done=out.done, reasoning=out.reasoning, trace=_trace(out.trace))
+
+    @app.put("/v1/background", tags=["planner"], response_model=BackgroundOut)
+    async def set_background(head: ImageFile) -> BackgroundOut:
+        """The head camera's view of the empty table, robot at home: the embedded planner tells objects from
+        the table against it (a white lid on a white table)."""
+        return _background(await run_in_threadpool(planner.set_background, await _read(head, "head")))
+
+    @app.delete("/v1/background", tags=["planner"], response_model=BackgroundOut)
+    async def clear_background() -> BackgroundOut:
+        return _background(await run_in_threadpool(planner.set_background, None))

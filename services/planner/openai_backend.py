@@ -164,5 +164,8 @@ class OpenAIBackend:
                                                    "current_head_image": current_head}, user_prompt=prompt)
         return Answer(parse_judgement(text, "done"), text)
 
+    def set_background(self, head: np.ndarray | None) -> bool:
+        return False  # the paper's prompts show the VLM each scene alone
+
     def close(self) -> None:
         self._http.close()

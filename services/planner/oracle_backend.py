@@ -85,5 +85,8 @@ class OracleBackend:
         done = not left
         return Answer(Judgement(done, f"left: {left}"), f"oracle: left {left}: {done}")
 
+    def set_background(self, head: np.ndarray | None) -> bool:
+        return False  # the emulator's ground truth needs no picture
+
     def close(self) -> None:
         self._on_close()

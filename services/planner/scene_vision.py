@@ -170,6 +170,9 @@ class SceneVision:
         self.table = TableModel(background)
         self.categories = categories
 
+    def with_background(self, background: np.ndarray | None) -> "SceneVision":
+        return SceneVision(self.workspace, background, self.categories)
+
     def foreground(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
         """(object-pixel mask, table estimate, workspace mask, pixels that differ at all from the empty-table
         picture — None without one), all at half size."""

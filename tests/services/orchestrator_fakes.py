@@ -13,7 +13,7 @@ import numpy as np
 from dexgrasp_client.controller import ControllerDescription, ImageInput
 from dexgrasp_client.errors import FailedPrecondition, InvalidArgument, Unavailable
 from dexgrasp_client.perception import TrackingResult
-from dexgrasp_client.planner import Completion, Grounding, Proposal, Trace, Verification
+from dexgrasp_client.planner import Background, Completion, Grounding, Proposal, Trace, Verification
 from dexgrasp_client.types import ActionChunk
 
 TRACE = Trace("scripted", "test", 0.0, "", "test")
@@ -35,6 +35,7 @@ class ScriptedPlanner:
         self.vanish_at = vanish_at
         self.not_found = not_found
         self.calls: list[str] = []
+        self.backgrounds: list[np.ndarray] = []
 
     def check_completion(self, prompt, initial_head, current_head) -> Completion:
         self.calls.append("check_completion")
@@ -59,6 +60,10 @@ class ScriptedPlanner:
         ok = self.verdicts.pop(0) if self.verdicts else False
         self.verified += ok
         return Verification(ok, "held" if ok else "nothing in the hand", TRACE)
+
+    def set_background(self, head) -> Background:
+        self.backgrounds.append(head)
+        return Background(True, True, "scripted", head.shape[1], head.shape[0])
 
     def close(self) -> None:
         pass

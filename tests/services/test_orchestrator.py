@@ -13,7 +13,7 @@ import httpx
 import numpy as np
 import pytest
 
-from dexgrasp_client.errors import InvalidArgument, NotFound
+from dexgrasp_client.errors import FailedPrecondition, InvalidArgument, NotFound
 from dexgrasp_client.orchestrator import OrchestratorClient, Task, TaskEvent, TaskStatus
 from services.common.process import RunningService, ServiceParts
 from services.orchestrator import service as orchestrator_service
@@ -195,6 +195,27 @@ def test_cancel_ends_a_running_task_and_a_queued_one_and_frees_the_robot(robot):
     robot.release_control(lease.lease_id)
 
 
+def test_the_empty_table_is_pictured_for_the_planner_between_tasks_never_during_one(robot):
+    planner = ScriptedPlanner()
+    slow = ClosingController(robot.describe().joints, close_after=0, delay_s=0.05)
+    orch = _orchestrator(robot, planner=planner, controller=slow, loop=LoopSettings(max_steps_per_attempt=10_000))
+    try:
+        state = orch.capture_background()
+        assert (state.held, state.used, state.width, state.height) == (True, True, 64, 48)
+        np.testing.assert_array_equal(planner.backgrounds[0], robot.observe().head)  # lockstep: the same view
+        running = orch.submit("grasp the red cube")
+        deadline = time.monotonic() + 30
+        while slow.chunks < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        with pytest.raises(FailedPrecondition, match="a task is running: the table is not empty"):
+            orch.capture_background()
+        orch.cancel(running.task_id)
+        list(orch.events(running.task_id, poll_s=0.05))
+        assert orch.capture_background().held and len(planner.backgrounds) == 2
+    finally:
+        orch.close()
+
+
 def test_bad_requests_are_refused_and_the_queue_keeps_serving(robot):
     orch = _orchestrator(robot)
     try:
@@ -348,6 +369,8 @@ def test_the_grpc_client_and_the_core_answer_alike(served):
             client.submit("")
         with pytest.raises(NotFound, match="no task"):
             list(client.events("missing"))
+        state = client.capture_background()
+        assert (state.held, state.backend, state.width, state.height) == (True, "scripted", 64, 48)
     finally:
         client.close()
 
@@ -377,3 +400,6 @@ def test_the_http_api_takes_tasks_and_streams_their_events(served):
         assert http.get("/v1/tasks", params={"status": "sleeping"}).status_code == 422
         assert http.get("/v1/tasks/nope").status_code == 404
         assert http.get("/v1/tasks/nope/events").status_code == 404
+        pictured = http.post("/v1/background")
+        assert pictured.status_code == 200 and pictured.json() == {"held": True, "used": True, "backend": "scripted",
+                                                                  "width": 64, "height": 48}

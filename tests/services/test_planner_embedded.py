@@ -472,3 +472,25 @@ def test_a_one_object_prompt_is_proposed_by_its_own_noun_and_grounds_back_to_it(
     assert evaluation._matched(planner.ground(instruction, head).box, truth)[0] == "red_paper_cup_02"
     # "All" prompts name each object as the planner sees it: their noun is the kind, not this object.
     assert " cups " not in planner.propose("grasp all cups", head, head).instruction
+
+
+def test_a_workcell_pictured_cleared_gives_the_planner_its_empty_table(make_planner):
+    """The stack sets up an emulated workcell as a person sets up a real one: the table cleared, pictured and
+    handed to the planner (`set_background`), the objects placed after. The cleared scene's picture is the
+    evaluation's empty table pixel for pixel, and with it the faint white lid is found (IoU 0.24 → 0.86)."""
+    from dexgrasp_client.planner import Background
+    from services.planner.language import np_iou
+
+    scene = generate("unseen-lightings", 5, 0)[4]  # a white yogurt under the lamp
+    with Emulator(scene.cleared()) as emu:
+        set_up = emu.render("head")
+    with Emulator(scene) as emu:
+        head, empty, truth = emu.render("head"), evaluation._empty_table(emu), evaluation._truth_boxes(emu)
+    np.testing.assert_array_equal(set_up, empty)
+    planner, instruction = make_planner(None), "Grasp the white yogurt on the right."
+    alone = planner.ground(instruction, head).box
+    assert planner.set_background(set_up) == Background(True, True, "embedded", 640, 480)
+    assert np_iou(planner.ground(instruction, head).box, truth["white_yogurt_04"]) >= 0.8
+    assert np_iou(alone, truth["white_yogurt_04"]) < 0.5
+    assert planner.set_background(None).held is False
+    np.testing.assert_array_equal(planner.ground(instruction, head).box, alone)

@@ -134,6 +134,16 @@ def test_bad_input_is_invalid_argument(planner, vlm):
         planner.ground("grasp the cup", HEAD[..., 0])
 
 
+def test_a_vlm_holds_the_empty_table_picture_but_leaves_it_unused(planner, vlm):
+    vlm.reply()
+    state = planner.set_background(HEAD)
+    assert (state.held, state.used, state.backend, state.width, state.height) == (True, False, "openai", 640, 480)
+    assert planner.set_background(None) == type(state)(False, False, "openai", 0, 0)
+    with pytest.raises(InvalidArgument, match="expected shape H×W×3"):
+        planner.set_background(HEAD[..., 0])
+    assert vlm.requests == []  # the VLM is shown each scene alone
+
+
 def test_missing_image_over_grpc_is_invalid_argument(served):
     from dexgrasp_client.v1 import planner_pb2 as pb
 
@@ -141,6 +151,8 @@ def test_missing_image_over_grpc_is_invalid_argument(served):
     try:
         with pytest.raises(InvalidArgument, match="head: missing"):
             client._call(client._stub.Ground, pb.GroundRequest(instruction="grasp the cup"))
+        with pytest.raises(InvalidArgument, match="exactly one of head .* or clear"):
+            client._call(client._stub.SetBackground, pb.SetBackgroundRequest())
     finally:
         client.close()
 
@@ -181,5 +193,11 @@ def test_http_api_takes_image_files_like_curl(served, vlm):
     r = httpx.post(f"{url}/v1/verify", data={"instruction": "grasp the red can"}, files={
         "head": ("h.png", _png(HEAD), "image/png"), "wrist": ("w.png", _png(WRIST), "image/png")})
     assert r.status_code == 503 and r.json()["code"] == "UNAVAILABLE"
+    r = httpx.put(f"{url}/v1/background", files={"head": ("empty.png", _png(HEAD), "image/png")})
+    assert r.status_code == 200 and r.json() == {"held": True, "used": False, "backend": "openai", "width": 640,
+                                                 "height": 480}
+    r = httpx.put(f"{url}/v1/background", files={"head": ("empty.png", b"GIF89a", "image/gif")})
+    assert r.status_code == 422 and "not a readable" in r.json()["error"]
+    assert httpx.delete(f"{url}/v1/background").json()["held"] is False
     paths = httpx.get(f"{url}/openapi.json").json()["paths"]
-    assert {"/v1/propose", "/v1/ground", "/v1/verify", "/v1/check_completion"} <= set(paths)
+    assert {"/v1/propose", "/v1/ground", "/v1/verify", "/v1/check_completion", "/v1/background"} <= set(paths)

@@ -24,33 +24,36 @@ _sym_db = _symbol_database.Default()
 
 from google.protobuf import timestamp_pb2 as google_dot_protobuf_dot_timestamp__pb2
 from . import common_pb2 as dexgrasp_dot_v1_dot_common__pb2
+from . import planner_pb2 as dexgrasp_dot_v1_dot_planner__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1e\x64\x65xgrasp/v1/orchestrator.proto\x12\x0b\x64\x65xgrasp.v1\x1a\x1fgoogle/protobuf/timestamp.proto\x1a\x18\x64\x65xgrasp/v1/common.proto\"p\n\x11SubmitTaskRequest\x12\x0e\n\x06prompt\x18\x01 \x01(\t\x12\x1e\n\x16max_attempts_per_grasp\x18\x02 \x01(\r\x12\x12\n\nmax_grasps\x18\x03 \x01(\r\x12\x17\n\x0fidempotency_key\x18\x04 \x01(\t\"\x99\x02\n\x04Task\x12\x0f\n\x07task_id\x18\x01 \x01(\t\x12\x0e\n\x06prompt\x18\x02 \x01(\t\x12\'\n\x06status\x18\x03 \x01(\x0e\x32\x17.dexgrasp.v1.TaskStatus\x12+\n\x07\x63reated\x18\x04 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12+\n\x07updated\x18\x05 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x18\n\x10grasps_succeeded\x18\x06 \x01(\r\x12\x10\n\x08\x61ttempts\x18\x07 \x01(\r\x12\r\n\x05\x65rror\x18\x08 \x01(\t\x12\x1e\n\x16max_attempts_per_grasp\x18\t \x01(\r\x12\x12\n\nmax_grasps\x18\n \x01(\r\"!\n\x0eGetTaskRequest\x12\x0f\n\x07task_id\x18\x01 \x01(\t\"J\n\x10ListTasksRequest\x12\r\n\x05limit\x18\x01 \x01(\r\x12\'\n\x06status\x18\x02 \x01(\x0e\x32\x17.dexgrasp.v1.TaskStatus\"2\n\x0eListTasksReply\x12 \n\x05tasks\x18\x01 \x03(\x0b\x32\x11.dexgrasp.v1.Task\"$\n\x11\x43\x61ncelTaskRequest\x12\x0f\n\x07task_id\x18\x01 \x01(\t\">\n\x13StreamEventsRequest\x12\x0f\n\x07task_id\x18\x01 \x01(\t\x12\x16\n\x0e\x61\x66ter_sequence\x18\x02 \x01(\x04\"\xf6\x01\n\tTaskEvent\x12\x0f\n\x07task_id\x18\x01 \x01(\t\x12\x10\n\x08sequence\x18\x02 \x01(\x04\x12(\n\x04time\x18\x03 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x0c\n\x04kind\x18\x04 \x01(\t\x12\x0f\n\x07message\x18\x05 \x01(\t\x12\x14\n\x0cpayload_json\x18\x06 \x01(\t\x12\x1d\n\x03\x62ox\x18\x07 \x01(\x0b\x32\x10.dexgrasp.v1.Box\x12\x1f\n\x04mask\x18\x08 \x01(\x0b\x32\x11.dexgrasp.v1.Mask\x12\'\n\x06status\x18\t \x01(\x0e\x32\x17.dexgrasp.v1.TaskStatus*\xa9\x01\n\nTaskStatus\x12\x1b\n\x17TASK_STATUS_UNSPECIFIED\x10\x00\x12\x17\n\x13TASK_STATUS_PENDING\x10\x01\x12\x17\n\x13TASK_STATUS_RUNNING\x10\x02\x12\x19\n\x15TASK_STATUS_SUCCEEDED\x10\x03\x12\x16\n\x12TASK_STATUS_FAILED\x10\x04\x12\x19\n\x15TASK_STATUS_CANCELLED\x10\x05\x32\xe7\x02\n\x13OrchestratorService\x12?\n\nSubmitTask\x12\x1e.dexgrasp.v1.SubmitTaskRequest\x1a\x11.dexgrasp.v1.Task\x12\x39\n\x07GetTask\x12\x1b.dexgrasp.v1.GetTaskRequest\x1a\x11.dexgrasp.v1.Task\x12G\n\tListTasks\x12\x1d.dexgrasp.v1.ListTasksRequest\x1a\x1b.dexgrasp.v1.ListTasksReply\x12?\n\nCancelTask\x12\x1e.dexgrasp.v1.CancelTaskRequest\x1a\x11.dexgrasp.v1.Task\x12J\n\x0cStreamEvents\x12 .dexgrasp.v1.StreamEventsRequest\x1a\x16.dexgrasp.v1.TaskEvent0\x01\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1e\x64\x65xgrasp/v1/orchestrator.proto\x12\x0b\x64\x65xgrasp.v1\x1a\x1fgoogle/protobuf/timestamp.proto\x1a\x18\x64\x65xgrasp/v1/common.proto\x1a\x19\x64\x65xgrasp/v1/planner.proto\"p\n\x11SubmitTaskRequest\x12\x0e\n\x06prompt\x18\x01 \x01(\t\x12\x1e\n\x16max_attempts_per_grasp\x18\x02 \x01(\r\x12\x12\n\nmax_grasps\x18\x03 \x01(\r\x12\x17\n\x0fidempotency_key\x18\x04 \x01(\t\"\x99\x02\n\x04Task\x12\x0f\n\x07task_id\x18\x01 \x01(\t\x12\x0e\n\x06prompt\x18\x02 \x01(\t\x12\'\n\x06status\x18\x03 \x01(\x0e\x32\x17.dexgrasp.v1.TaskStatus\x12+\n\x07\x63reated\x18\x04 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12+\n\x07updated\x18\x05 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x18\n\x10grasps_succeeded\x18\x06 \x01(\r\x12\x10\n\x08\x61ttempts\x18\x07 \x01(\r\x12\r\n\x05\x65rror\x18\x08 \x01(\t\x12\x1e\n\x16max_attempts_per_grasp\x18\t \x01(\r\x12\x12\n\nmax_grasps\x18\n \x01(\r\"!\n\x0eGetTaskRequest\x12\x0f\n\x07task_id\x18\x01 \x01(\t\"J\n\x10ListTasksRequest\x12\r\n\x05limit\x18\x01 \x01(\r\x12\'\n\x06status\x18\x02 \x01(\x0e\x32\x17.dexgrasp.v1.TaskStatus\"2\n\x0eListTasksReply\x12 \n\x05tasks\x18\x01 \x03(\x0b\x32\x11.dexgrasp.v1.Task\"$\n\x11\x43\x61ncelTaskRequest\x12\x0f\n\x07task_id\x18\x01 \x01(\t\">\n\x13StreamEventsRequest\x12\x0f\n\x07task_id\x18\x01 \x01(\t\x12\x16\n\x0e\x61\x66ter_sequence\x18\x02 \x01(\x04\"\xf6\x01\n\tTaskEvent\x12\x0f\n\x07task_id\x18\x01 \x01(\t\x12\x10\n\x08sequence\x18\x02 \x01(\x04\x12(\n\x04time\x18\x03 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x0c\n\x04kind\x18\x04 \x01(\t\x12\x0f\n\x07message\x18\x05 \x01(\t\x12\x14\n\x0cpayload_json\x18\x06 \x01(\t\x12\x1d\n\x03\x62ox\x18\x07 \x01(\x0b\x32\x10.dexgrasp.v1.Box\x12\x1f\n\x04mask\x18\x08 \x01(\x0b\x32\x11.dexgrasp.v1.Mask\x12\'\n\x06status\x18\t \x01(\x0e\x32\x17.dexgrasp.v1.TaskStatus\"\x1a\n\x18\x43\x61ptureBackgroundRequest*\xa9\x01\n\nTaskStatus\x12\x1b\n\x17TASK_STATUS_UNSPECIFIED\x10\x00\x12\x17\n\x13TASK_STATUS_PENDING\x10\x01\x12\x17\n\x13TASK_STATUS_RUNNING\x10\x02\x12\x19\n\x15TASK_STATUS_SUCCEEDED\x10\x03\x12\x16\n\x12TASK_STATUS_FAILED\x10\x04\x12\x19\n\x15TASK_STATUS_CANCELLED\x10\x05\x32\xbc\x03\n\x13OrchestratorService\x12?\n\nSubmitTask\x12\x1e.dexgrasp.v1.SubmitTaskRequest\x1a\x11.dexgrasp.v1.Task\x12\x39\n\x07GetTask\x12\x1b.dexgrasp.v1.GetTaskRequest\x1a\x11.dexgrasp.v1.Task\x12G\n\tListTasks\x12\x1d.dexgrasp.v1.ListTasksRequest\x1a\x1b.dexgrasp.v1.ListTasksReply\x12?\n\nCancelTask\x12\x1e.dexgrasp.v1.CancelTaskRequest\x1a\x11.dexgrasp.v1.Task\x12J\n\x0cStreamEvents\x12 .dexgrasp.v1.StreamEventsRequest\x1a\x16.dexgrasp.v1.TaskEvent0\x01\x12S\n\x11\x43\x61ptureBackground\x12%.dexgrasp.v1.CaptureBackgroundRequest\x1a\x17.dexgrasp.v1.Backgroundb\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'dexgrasp.v1.orchestrator_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
-  _globals['_TASKSTATUS']._serialized_start=1019
-  _globals['_TASKSTATUS']._serialized_end=1188
-  _globals['_SUBMITTASKREQUEST']._serialized_start=106
-  _globals['_SUBMITTASKREQUEST']._serialized_end=218
-  _globals['_TASK']._serialized_start=221
-  _globals['_TASK']._serialized_end=502
-  _globals['_GETTASKREQUEST']._serialized_start=504
-  _globals['_GETTASKREQUEST']._serialized_end=537
-  _globals['_LISTTASKSREQUEST']._serialized_start=539
-  _globals['_LISTTASKSREQUEST']._serialized_end=613
-  _globals['_LISTTASKSREPLY']._serialized_start=615
-  _globals['_LISTTASKSREPLY']._serialized_end=665
-  _globals['_CANCELTASKREQUEST']._serialized_start=667
-  _globals['_CANCELTASKREQUEST']._serialized_end=703
-  _globals['_STREAMEVENTSREQUEST']._serialized_start=705
-  _globals['_STREAMEVENTSREQUEST']._serialized_end=767
-  _globals['_TASKEVENT']._serialized_start=770
-  _globals['_TASKEVENT']._serialized_end=1016
-  _globals['_ORCHESTRATORSERVICE']._serialized_start=1191
-  _globals['_ORCHESTRATORSERVICE']._serialized_end=1550
+  _globals['_TASKSTATUS']._serialized_start=1074
+  _globals['_TASKSTATUS']._serialized_end=1243
+  _globals['_SUBMITTASKREQUEST']._serialized_start=133
+  _globals['_SUBMITTASKREQUEST']._serialized_end=245
+  _globals['_TASK']._serialized_start=248
+  _globals['_TASK']._serialized_end=529
+  _globals['_GETTASKREQUEST']._serialized_start=531
+  _globals['_GETTASKREQUEST']._serialized_end=564
+  _globals['_LISTTASKSREQUEST']._serialized_start=566
+  _globals['_LISTTASKSREQUEST']._serialized_end=640
+  _globals['_LISTTASKSREPLY']._serialized_start=642
+  _globals['_LISTTASKSREPLY']._serialized_end=692
+  _globals['_CANCELTASKREQUEST']._serialized_start=694
+  _globals['_CANCELTASKREQUEST']._serialized_end=730
+  _globals['_STREAMEVENTSREQUEST']._serialized_start=732
+  _globals['_STREAMEVENTSREQUEST']._serialized_end=794
+  _globals['_TASKEVENT']._serialized_start=797
+  _globals['_TASKEVENT']._serialized_end=1043
+  _globals['_CAPTUREBACKGROUNDREQUEST']._serialized_start=1045
+  _globals['_CAPTUREBACKGROUNDREQUEST']._serialized_end=1071
+  _globals['_ORCHESTRATORSERVICE']._serialized_start=1246
+  _globals['_ORCHESTRATORSERVICE']._serialized_end=1690
 # @@protoc_insertion_point(module_scope)

@@ -2,6 +2,7 @@ import datetime
 
 from google.protobuf import timestamp_pb2 as _timestamp_pb2
 from . import common_pb2 as _common_pb2
+from . import planner_pb2 as _planner_pb2
 from google.protobuf.internal import containers as _containers
 from google.protobuf.internal import enum_type_wrapper as _enum_type_wrapper
 from google.protobuf import descriptor as _descriptor
@@ -117,3 +118,7 @@ class TaskEvent(_message.Message):
     mask: _common_pb2.Mask
     status: TaskStatus
     def __init__(self, task_id: _Optional[str] = ..., sequence: _Optional[int] = ..., time: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., kind: _Optional[str] = ..., message: _Optional[str] = ..., payload_json: _Optional[str] = ..., box: _Optional[_Union[_common_pb2.Box, _Mapping]] = ..., mask: _Optional[_Union[_common_pb2.Mask, _Mapping]] = ..., status: _Optional[_Union[TaskStatus, str]] = ...) -> None: ...
+
+class CaptureBackgroundRequest(_message.Message):
+    __slots__ = ()
+    def __init__(self) -> None: ...

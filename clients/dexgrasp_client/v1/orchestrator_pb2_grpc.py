@@ -4,6 +4,7 @@ import grpc
 import warnings
 
 from . import orchestrator_pb2 as dexgrasp_dot_v1_dot_orchestrator__pb2
+from . import planner_pb2 as dexgrasp_dot_v1_dot_planner__pb2
 
 GRPC_GENERATED_VERSION = '1.86.0'
 GRPC_VERSION = grpc.__version__
@@ -59,6 +60,11 @@ class OrchestratorServiceStub:
                 request_serializer=dexgrasp_dot_v1_dot_orchestrator__pb2.StreamEventsRequest.SerializeToString,
                 response_deserializer=dexgrasp_dot_v1_dot_orchestrator__pb2.TaskEvent.FromString,
                 _registered_method=True)
+        self.CaptureBackground = channel.unary_unary(
+                '/dexgrasp.v1.OrchestratorService/CaptureBackground',
+                request_serializer=dexgrasp_dot_v1_dot_orchestrator__pb2.CaptureBackgroundRequest.SerializeToString,
+                response_deserializer=dexgrasp_dot_v1_dot_planner__pb2.Background.FromString,
+                _registered_method=True)
 
 
 class OrchestratorServiceServicer:
@@ -95,6 +101,14 @@ class OrchestratorServiceServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def CaptureBackground(self, request, context):
+        """Workcell set-up, with the table cleared and no task running: the robot's head camera is read now and
+        handed to the planner as its picture of the empty table.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_OrchestratorServiceServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -122,6 +136,11 @@ def add_OrchestratorServiceServicer_to_server(servicer, server):
                     servicer.StreamEvents,
                     request_deserializer=dexgrasp_dot_v1_dot_orchestrator__pb2.StreamEventsRequest.FromString,
                     response_serializer=dexgrasp_dot_v1_dot_orchestrator__pb2.TaskEvent.SerializeToString,
+            ),
+            'CaptureBackground': grpc.unary_unary_rpc_method_handler(
+                    servicer.CaptureBackground,
+                    request_deserializer=dexgrasp_dot_v1_dot_orchestrator__pb2.CaptureBackgroundRequest.FromString,
+                    response_serializer=dexgrasp_dot_v1_dot_planner__pb2.Background.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -259,6 +278,33 @@ class OrchestratorService:
             '/dexgrasp.v1.OrchestratorService/StreamEvents',
             dexgrasp_dot_v1_dot_orchestrator__pb2.StreamEventsRequest.SerializeToString,
             dexgrasp_dot_v1_dot_orchestrator__pb2.TaskEvent.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def CaptureBackground(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/dexgrasp.v1.OrchestratorService/CaptureBackground',
+            dexgrasp_dot_v1_dot_orchestrator__pb2.CaptureBackgroundRequest.SerializeToString,
+            dexgrasp_dot_v1_dot_planner__pb2.Background.FromString,
             options,
             channel_credentials,
             insecure,

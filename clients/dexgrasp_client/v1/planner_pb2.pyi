@@ -97,3 +97,25 @@ class CheckCompletionReply(_message.Message):
     reasoning: str
     trace: PlannerTrace
     def __init__(self, done: _Optional[bool] = ..., reasoning: _Optional[str] = ..., trace: _Optional[_Union[PlannerTrace, _Mapping]] = ...) -> None: ...
+
+class SetBackgroundRequest(_message.Message):
+    __slots__ = ("head", "clear")
+    HEAD_FIELD_NUMBER: _ClassVar[int]
+    CLEAR_FIELD_NUMBER: _ClassVar[int]
+    head: _common_pb2.Image
+    clear: bool
+    def __init__(self, head: _Optional[_Union[_common_pb2.Image, _Mapping]] = ..., clear: _Optional[bool] = ...) -> None: ...
+
+class Background(_message.Message):
+    __slots__ = ("held", "used", "backend", "width", "height")
+    HELD_FIELD_NUMBER: _ClassVar[int]
+    USED_FIELD_NUMBER: _ClassVar[int]
+    BACKEND_FIELD_NUMBER: _ClassVar[int]
+    WIDTH_FIELD_NUMBER: _ClassVar[int]
+    HEIGHT_FIELD_NUMBER: _ClassVar[int]
+    held: bool
+    used: bool
+    backend: str
+    width: int
+    height: int
+    def __init__(self, held: _Optional[bool] = ..., used: _Optional[bool] = ..., backend: _Optional[str] = ..., width: _Optional[int] = ..., height: _Optional[int] = ...) -> None: ...

@@ -54,6 +54,11 @@ class PlannerServiceStub:
                 request_serializer=dexgrasp_dot_v1_dot_planner__pb2.CheckCompletionRequest.SerializeToString,
                 response_deserializer=dexgrasp_dot_v1_dot_planner__pb2.CheckCompletionReply.FromString,
                 _registered_method=True)
+        self.SetBackground = channel.unary_unary(
+                '/dexgrasp.v1.PlannerService/SetBackground',
+                request_serializer=dexgrasp_dot_v1_dot_planner__pb2.SetBackgroundRequest.SerializeToString,
+                response_deserializer=dexgrasp_dot_v1_dot_planner__pb2.Background.FromString,
+                _registered_method=True)
 
 
 class PlannerServiceServicer:
@@ -83,6 +88,14 @@ class PlannerServiceServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def SetBackground(self, request, context):
+        """The workcell's set-up picture: the head camera's view of the empty table, robot at home. Replaces the one
+        the planner started with; a backend that sees scenes without one (a VLM) keeps it unused.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_PlannerServiceServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -105,6 +118,11 @@ def add_PlannerServiceServicer_to_server(servicer, server):
                     servicer.CheckCompletion,
                     request_deserializer=dexgrasp_dot_v1_dot_planner__pb2.CheckCompletionRequest.FromString,
                     response_serializer=dexgrasp_dot_v1_dot_planner__pb2.CheckCompletionReply.SerializeToString,
+            ),
+            'SetBackground': grpc.unary_unary_rpc_method_handler(
+                    servicer.SetBackground,
+                    request_deserializer=dexgrasp_dot_v1_dot_planner__pb2.SetBackgroundRequest.FromString,
+                    response_serializer=dexgrasp_dot_v1_dot_planner__pb2.Background.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -215,6 +233,33 @@ class PlannerService:
             '/dexgrasp.v1.PlannerService/CheckCompletion',
             dexgrasp_dot_v1_dot_planner__pb2.CheckCompletionRequest.SerializeToString,
             dexgrasp_dot_v1_dot_planner__pb2.CheckCompletionReply.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def SetBackground(request,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.unary_unary(
+            request,
+            target,
+            '/dexgrasp.v1.PlannerService/SetBackground',
+            dexgrasp_dot_v1_dot_planner__pb2.SetBackgroundRequest.SerializeToString,
+            dexgrasp_dot_v1_dot_planner__pb2.Background.FromString,
             options,
             channel_credentials,
             insecure,
