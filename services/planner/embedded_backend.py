@@ -16,7 +16,7 @@ from .answers import BoxAnswer, Judgement
 from .backend import Answer
 from .categories import MODEL_PATH, CategoryModel
 from .embedding import Embedder
-from .language import LEFT_NOUN_SHARE, Matcher, Request, grasp_order, has_colour, parse_request, surest
+from .language import COLOUR_MARGIN, LEFT_NOUN_SHARE, Matcher, Request, grasp_order, has_colour, parse_request, surest
 from .scene_vision import COLOUR_NAMES, SHAPE_WORD, SeenObject, SceneVision
 from .wrist_view import held_share
 
@@ -24,6 +24,12 @@ from .wrist_view import held_share
 # At 72 no grounding of the 30-scene sets was lost (white table, backgrounds, lightings); at 54 the dark light and
 # the covers lost 1-3 points to colour-naming misses.
 FOREIGN_COLOUR_MARGIN = 72.0
+# An object counts as left for an "all <colour> objects" prompt when that colour is its name or within this of it
+# (Lab-like units): at COLOUR_MARGIN (18) the orange and brown objects left after the red ones were taken kept
+# "all red objects" going — the next grasp takes what was not asked for. Over the colour prompts of seeds 0, 1, 2
+# and 7 (350 checks) the errors went 19 → 11 (false "done" 3 → 7); 9 gave 16 (chosen on seed 7, 18 / 9 / 4 /
+# 0 there: 5 / 5 / 4 / 5 errors).
+LEFT_COLOUR_MARGIN = 4.0
 PUSH_REACH = 2.5  # a failed grasp moves the target at most this many of its sizes (centre to centre)
 
 
@@ -143,7 +149,7 @@ class EmbeddedBackend:
         request = parse_request(prompt)
         current = self._seen(current_head)
         if request.every:
-            left = [o for o in current if self.matcher.fits(request, o, LEFT_NOUN_SHARE)]
+            left = [o for o in current if self.matcher.fits(request, o, LEFT_NOUN_SHARE, LEFT_COLOUR_MARGIN)]
         else:
             left = self._target_left(request, self._seen(initial_head), current)
         done = not left

@@ -173,11 +173,13 @@ class Matcher:
             sure = min(sure, self.noun_share(request.noun, obj))
         return sure
 
-    def fits(self, request: Request, obj: SeenObject, noun_share: float = NOUN_SHARE) -> bool:
-        """Whether the object is one of those an "all ..." request asks for (a kind at least `noun_share` likely)."""
+    def fits(self, request: Request, obj: SeenObject, noun_share: float = NOUN_SHARE,
+             colour_margin: float = COLOUR_MARGIN) -> bool:
+        """Whether the object is one of those an "all ..." request asks for (a kind at least `noun_share` likely,
+        a colour within `colour_margin` of its own)."""
         if request.everything:
             return True
-        if request.colours and not any(has_colour(obj, c) for c in request.colours):
+        if request.colours and not any(has_colour(obj, c, colour_margin) for c in request.colours):
             return False
         if request.noun and self.noun_share(request.noun, obj) < noun_share:
             return False
@@ -218,9 +220,9 @@ def _outside(value: float, span: tuple[float, float]) -> float:
     return max(span[0] - value, value - span[1], 0.0)
 
 
-def has_colour(obj: SeenObject, colour: str) -> bool:
+def has_colour(obj: SeenObject, colour: str, margin: float = COLOUR_MARGIN) -> bool:
     d = obj.colour_distances
-    return bool(d[COLOUR_NAMES.index(colour)] <= d.min() + COLOUR_MARGIN)
+    return bool(d[COLOUR_NAMES.index(colour)] <= d.min() + margin)
 
 
 def grasp_order(objects: list[SeenObject]) -> list[SeenObject]:

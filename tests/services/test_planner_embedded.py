@@ -494,3 +494,21 @@ def test_a_workcell_pictured_cleared_gives_the_planner_its_empty_table(make_plan
     assert np_iou(alone, truth["white_yogurt_04"]) < 0.5
     assert planner.set_background(None).held is False
     np.testing.assert_array_equal(planner.ground(instruction, head).box, alone)
+
+
+def test_all_red_objects_is_done_when_only_an_orange_one_is_left(make_planner):
+    """A colour near red counts for a proposal (a near miss in naming may be the object asked for), not for what
+    is left: with the proposals' margin the yellow lemon, read orange, kept "all red objects" going after the
+    red cup was taken, and the next grasp took it."""
+    from services.planner.language import COLOUR_MARGIN, has_colour
+
+    scene = generate("unseen-objects", 19, 0)[18]
+    with Emulator(scene) as emu:
+        planner, initial = make_planner(evaluation._empty_table(emu)), emu.render("head")
+        emu.set_object_pose("red_paper_cup_03", evaluation.OFF_TABLE)
+        current = emu.render("head")
+    assert planner.check_completion("Grasp all red objects", initial, initial).done is False
+    assert planner.check_completion("Grasp all red objects", initial, current).done is True
+    orange = [o for o in planner.backend.vision.objects(crop_to_workspace(current, DEFAULT_WORKSPACE))
+              if o.colour == "orange"]
+    assert orange and has_colour(orange[0], "red", COLOUR_MARGIN)  # the margin a proposal still allows
