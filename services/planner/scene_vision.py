@@ -132,6 +132,36 @@ class TableModel:
         return cv2.medianBlur(small, MEDIAN_KERNEL)
 
 
+# A coloured light (the disco's spots) tints the empty table smoothly; a coloured surface (a towel, a cloth, a
+# wooden board) changes colour at its edges and in its pattern. With a picture of the empty table whose colour
+# varies only smoothly (95th percentile of its a*/b* gradient under TINT_EDGE per half-size pixel: disco 1.7,
+# lamp 0.6, the neutral pads ≤ 0.7; pink towel 9.5, wooden board 3.7, tablecloth 43), the tint left after the
+# global white balance is divided out place by place — where it is strong enough to matter (95th percentile
+# of its deviation ≥ TINT_MIN: only the disco among the emulator's lights; the white table's own is ≤ 0.02, and
+# correcting the lamp's and dark light's cost an object each).
+TINT_EDGE = 2.5
+TINT_SIGMA = 20.0  # [half-size px] the tint's smoothing (10 and 40 gave the same groundings on seed 7)
+TINT_MIN = 0.1
+
+
+def _light_tint(table: np.ndarray, region: np.ndarray) -> np.ndarray | None:
+    """Per-pixel channel gains (H×W×3) that neutralise a smooth colour cast of the white-balanced empty
+    table, or None where the table's colour has edges (a surface, not a light) or no cast worth correcting."""
+    lab = cv2.cvtColor(np.clip(table, 0, 255).astype(np.uint8), cv2.COLOR_RGB2LAB).astype(np.float32)
+    ab = cv2.GaussianBlur(lab[..., 1:], (0, 0), 1.0)
+    grad = np.zeros(ab.shape[:2], np.float32)
+    for c in range(2):
+        grad += (cv2.Sobel(ab[..., c], cv2.CV_32F, 1, 0, ksize=3) / 8) ** 2
+        grad += (cv2.Sobel(ab[..., c], cv2.CV_32F, 0, 1, ksize=3) / 8) ** 2
+    if np.percentile(np.sqrt(grad)[region], 95) > TINT_EDGE:
+        return None
+    local = cv2.GaussianBlur(table.astype(np.float32), (0, 0), TINT_SIGMA)
+    tint = np.clip(local.mean(axis=2, keepdims=True) / np.maximum(local, 1.0), 0.5, 2.0)
+    if np.percentile(np.abs(tint - 1.0).max(axis=2)[region], 95) < TINT_MIN:
+        return None
+    return tint
+
+
 def _white_balance(table: np.ndarray, region: np.ndarray) -> np.ndarray:
     """Per-channel gains that make the brightest tenth of the table white (undoes warm, dark or coloured light)."""
     pixels = table[region].reshape(-1, 3).astype(np.float32)
@@ -240,7 +270,9 @@ class SceneVision:
         small_area = fg.size
         found: list[SeenObject] = []
         small = cv2.resize(image, (w // SCALE, h // SCALE), interpolation=cv2.INTER_AREA)
-        balanced = np.clip(small.astype(np.float32) * gains, 0, 255)
+        # Without a picture the table estimate carries the objects' own colours: no tint is read from it.
+        tint = _light_tint(table * gains, region) if self.table.background is not None else None
+        balanced = np.clip(small.astype(np.float32) * gains * (1.0 if tint is None else tint), 0, 255)
         parts = []
         x1, y1, x2, y2 = region_pixels(self.workspace, fg.shape[1], fg.shape[0])
         for i in range(1, count):

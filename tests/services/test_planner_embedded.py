@@ -512,3 +512,27 @@ def test_all_red_objects_is_done_when_only_an_orange_one_is_left(make_planner):
     orange = [o for o in planner.backend.vision.objects(crop_to_workspace(current, DEFAULT_WORKSPACE))
               if o.colour == "orange"]
     assert orange and has_colour(orange[0], "red", COLOUR_MARGIN)  # the margin a proposal still allows
+
+
+def test_a_coloured_lights_cast_is_divided_out_a_coloured_cloths_is_not():
+    """The disco's spots tint the empty table smoothly, a towel changes colour at its edges: only the smooth
+    cast is the light's. Divided out place by place, the green apple under the spots is found (IoU 0 before:
+    its colour read as another's)."""
+    from services.planner.language import np_iou
+    from services.planner.scene_vision import _light_tint, _white_balance
+    from services.planner.workspace import region_mask
+
+    def tint_of(split, seed, index):
+        with Emulator(generate(split, index + 1, seed)[index]) as emu:
+            empty = cv2.resize(evaluation._empty_table(emu), (320, 240), interpolation=cv2.INTER_AREA)
+        region = region_mask(DEFAULT_WORKSPACE, 320, 240)
+        return _light_tint(empty * _white_balance(empty, region), region)
+
+    assert tint_of("unseen-lightings", 2, 12) is not None  # disco
+    assert tint_of("unseen-backgrounds", 2, 1) is None  # the pink towel, under white light
+    assert tint_of("unseen-objects", 0, 0) is None  # the white table: nothing to correct
+    scene = generate("unseen-lightings", 13, 2)[12]
+    with Emulator(scene) as emu:
+        head, empty, truth = emu.render("head"), evaluation._empty_table(emu), evaluation._truth_boxes(emu)
+    planner = Planner(EmbeddedBackend(DEFAULT_WORKSPACE, background=empty), DEFAULT_WORKSPACE)
+    assert np_iou(planner.ground("Grasp the green apple on the right.", head).box, truth["green_apple_02"]) >= 0.5
