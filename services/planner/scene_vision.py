@@ -144,10 +144,11 @@ TINT_SIGMA = 20.0  # [half-size px] the tint's smoothing (10 and 40 gave the sam
 TINT_MIN = 0.1
 
 
-def _light_tint(table: np.ndarray, region: np.ndarray) -> np.ndarray | None:
-    """Per-pixel channel gains (H×W×3) that neutralise a smooth colour cast of the white-balanced empty
-    table, or None where the table's colour has edges (a surface, not a light) or no cast worth correcting."""
-    lab = cv2.cvtColor(np.clip(table, 0, 255).astype(np.uint8), cv2.COLOR_RGB2LAB).astype(np.float32)
+def _light_cast(table: np.ndarray, region: np.ndarray) -> np.ndarray | None:
+    """The empty table smoothed at TINT_SIGMA (H×W×3 float) when its colour cast is a light's and worth
+    correcting; None where its colour has edges (a surface, not a light) or no cast to speak of."""
+    gains = _white_balance(table, region)
+    lab = cv2.cvtColor(np.clip(table * gains, 0, 255).astype(np.uint8), cv2.COLOR_RGB2LAB).astype(np.float32)
     ab = cv2.GaussianBlur(lab[..., 1:], (0, 0), 1.0)
     grad = np.zeros(ab.shape[:2], np.float32)
     for c in range(2):
@@ -156,10 +157,15 @@ def _light_tint(table: np.ndarray, region: np.ndarray) -> np.ndarray | None:
     if np.percentile(np.sqrt(grad)[region], 95) > TINT_EDGE:
         return None
     local = cv2.GaussianBlur(table.astype(np.float32), (0, 0), TINT_SIGMA)
-    tint = np.clip(local.mean(axis=2, keepdims=True) / np.maximum(local, 1.0), 0.5, 2.0)
-    if np.percentile(np.abs(tint - 1.0).max(axis=2)[region], 95) < TINT_MIN:
+    if np.percentile(np.abs(_tint(local, gains) - 1.0).max(axis=2)[region], 95) < TINT_MIN:
         return None
-    return tint
+    return local
+
+
+def _tint(local: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """Per-pixel channel gains that make the white-balanced smoothed table grey at every place."""
+    lit = local * gains
+    return np.clip(lit.mean(axis=2, keepdims=True) / np.maximum(lit, 1.0), 0.5, 2.0)
 
 
 def _white_balance(table: np.ndarray, region: np.ndarray) -> np.ndarray:
@@ -199,6 +205,20 @@ class SceneVision:
         self.workspace = workspace
         self.table = TableModel(background)
         self.categories = categories
+        self._casts: dict[tuple[int, int], np.ndarray | None] = {}  # per half-size image size
+        if background is not None:  # read now, at set-up, for images of the picture's own size
+            h, w = background.shape[0] // SCALE, background.shape[1] // SCALE
+            self._light_cast(self.table.estimate(np.empty((h, w, 3), np.uint8)), region_mask(workspace, w, h))
+
+    def _light_cast(self, table: np.ndarray, region: np.ndarray) -> np.ndarray | None:
+        """`_light_cast` of the empty-table picture, once per image size (the picture does not change; the
+        blur is most of a call's cost otherwise). Without a picture the estimated table carries the objects'
+        own colours: no cast is read from it."""
+        if self.table.background is None:
+            return None
+        if region.shape not in self._casts:
+            self._casts[region.shape] = _light_cast(table.astype(np.float32), region)
+        return self._casts[region.shape]
 
     def with_background(self, background: np.ndarray | None) -> "SceneVision":
         return SceneVision(self.workspace, background, self.categories)
@@ -270,9 +290,8 @@ class SceneVision:
         small_area = fg.size
         found: list[SeenObject] = []
         small = cv2.resize(image, (w // SCALE, h // SCALE), interpolation=cv2.INTER_AREA)
-        # Without a picture the table estimate carries the objects' own colours: no tint is read from it.
-        tint = _light_tint(table * gains, region) if self.table.background is not None else None
-        balanced = np.clip(small.astype(np.float32) * gains * (1.0 if tint is None else tint), 0, 255)
+        cast = self._light_cast(table, region)
+        balanced = np.clip(small.astype(np.float32) * gains * (1.0 if cast is None else _tint(cast, gains)), 0, 255)
         parts = []
         x1, y1, x2, y2 = region_pixels(self.workspace, fg.shape[1], fg.shape[0])
         for i in range(1, count):

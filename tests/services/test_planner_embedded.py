@@ -519,14 +519,14 @@ def test_a_coloured_lights_cast_is_divided_out_a_coloured_cloths_is_not():
     cast is the light's. Divided out place by place, the green apple under the spots is found (IoU 0 before:
     its colour read as another's)."""
     from services.planner.language import np_iou
-    from services.planner.scene_vision import _light_tint, _white_balance
+    from services.planner.scene_vision import _light_cast
     from services.planner.workspace import region_mask
 
     def tint_of(split, seed, index):
         with Emulator(generate(split, index + 1, seed)[index]) as emu:
             empty = cv2.resize(evaluation._empty_table(emu), (320, 240), interpolation=cv2.INTER_AREA)
         region = region_mask(DEFAULT_WORKSPACE, 320, 240)
-        return _light_tint(empty * _white_balance(empty, region), region)
+        return _light_cast(empty.astype(np.float32), region)
 
     assert tint_of("unseen-lightings", 2, 12) is not None  # disco
     assert tint_of("unseen-backgrounds", 2, 1) is None  # the pink towel, under white light
