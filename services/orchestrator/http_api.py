@@ -20,6 +20,7 @@ from fastapi.responses import JSONResponse, StreamingResponse
 from pydantic import BaseModel, Field
 
 from dexgrasp_client.orchestrator import TaskStatus
+from dexgrasp_client.planner import Background
 
 from .core import Orchestrator
 
@@ -67,8 +68,8 @@ def add_routes(app: FastAPI, orchestrator: Orchestrator) -> None:
         return StreamingResponse(_sse(stream), media_type="text/event-stream",
                                  headers={"Cache-Control": "no-cache"})
 
-    @app.post("/v1/background", tags=["orchestrator"])
-    async def capture_background() -> dict[str, Any]:
+    @app.post("/v1/background", tags=["orchestrator"], response_model=Background)
+    async def capture_background() -> Background:
         """Workcell set-up, with the table cleared and no task running: the head camera's view now becomes the
         planner's picture of the empty table (409 while a task runs)."""
-        return (await run_in_threadpool(orchestrator.capture_background)).__dict__
+        return await run_in_threadpool(orchestrator.capture_background)

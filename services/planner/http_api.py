@@ -12,7 +12,7 @@ from typing import Annotated
 
 from fastapi import FastAPI, File, Form, UploadFile
 from fastapi.concurrency import run_in_threadpool
-from pydantic import BaseModel, Field
+from pydantic import BaseModel
 
 from dexgrasp_client import codec
 from dexgrasp_client.planner import Background, Trace
@@ -50,18 +50,6 @@ class CompletionOut(BaseModel):
     done: bool
     reasoning: str
     trace: TraceModel
-
-
-class BackgroundOut(BaseModel):
-    held: bool = Field(description="a picture of the empty table is held")
-    used: bool = Field(description="the backend compares scenes with it (embedded: yes; a VLM: no)")
-    backend: str
-    width: int
-    height: int
-
-
-def _background(state: Background) -> BackgroundOut:
-    return BackgroundOut(**state.__dict__)
 
 
 def _trace(trace: Trace) -> TraceModel:
@@ -102,12 +90,12 @@ def add_routes(app: FastAPI, planner: Planner) -> None:
         out = await run_in_threadpool(planner.check_completion, prompt, a, b)
         return CompletionOut(done=out.done, reasoning=out.reasoning, trace=_trace(out.trace))
 
-    @app.put("/v1/background", tags=["planner"], response_model=BackgroundOut)
-    async def set_background(head: ImageFile) -> BackgroundOut:
+    @app.put("/v1/background", tags=["planner"], response_model=Background)
+    async def set_background(head: ImageFile) -> Background:
         """The head camera's view of the empty table, robot at home: the embedded planner tells objects from
-        the table against it (a white lid on a white table)."""
-        return _background(await run_in_threadpool(planner.set_background, await _read(head, "head")))
+        the table against it (a white lid on a white table). `used`: whether the backend compares with it."""
+        return await run_in_threadpool(planner.set_background, await _read(head, "head"))
 
-    @app.delete("/v1/background", tags=["planner"], response_model=BackgroundOut)
-    async def clear_background() -> BackgroundOut:
-        return _background(await run_in_threadpool(planner.set_background, None))
+    @app.delete("/v1/background", tags=["planner"], response_model=Background)
+    async def clear_background() -> Background:
+        return await run_in_threadpool(planner.set_background, None)
