@@ -20,7 +20,8 @@ import time
 
 import numpy as np
 
-from services.cli.demo import REMOVED_M, default_prompt, load_set_up
+from services.cli.demo import REMOVED_M, default_prompt
+from services.cli.sim_commands import load_set_up
 
 
 def main() -> None:

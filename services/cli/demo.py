@@ -17,7 +17,6 @@ import json
 import threading
 import time
 from pathlib import Path
-from typing import Any, Callable
 
 import numpy as np
 
@@ -48,23 +47,13 @@ def default_prompt(scene) -> str:
     return f"grasp the {target.color_name} {target.category.replace('_', ' ')}"
 
 
-def load_set_up(robot, capture_background: Callable[[], Any], scene, seed: int):
-    """Loads `scene` as a person sets up a real workcell: the table cleared first (the scene's table and light,
-    no objects) and pictured for the planner through `capture_background` (the orchestrator's), then the
-    objects placed. Returns the robot's `LoadSceneResult` of the full scene."""
-    from sim_robot.scene import scenes_to_data
-
-    robot.load_scene(json.dumps(scenes_to_data([scene.cleared()])[0]), seed=seed)
-    capture_background()
-    return robot.load_scene(json.dumps(scenes_to_data([scene])[0]), seed=seed)
-
-
 def run_demo(args: argparse.Namespace) -> int:
     import httpx
 
     from dexgrasp_client.robot import RobotClient
     from sim_robot.splits import generate
 
+    from .sim_commands import load_set_up
     from .stack import Stack
 
     out = Path(args.out)

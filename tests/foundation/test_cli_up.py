@@ -75,6 +75,12 @@ def test_up_status_and_ctrl_c_leaves_nothing_behind(free_port):
         assert status.returncode == 0, status.stdout + status.stderr
         assert status.stdout.count("SERVING") == len(SERVICES)
 
+        # An emulated workcell set up as a real one: the cleared table pictured for the planner, then the objects.
+        load = subprocess.run([sys.executable, "-m", "services.cli.main", "sim", "load", "--split", "single-seen",
+                               "--index", "1"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=60)
+        assert load.returncode == 0, load.stdout + load.stderr
+        assert "single-seen-s0-0001" in load.stdout and "the empty table pictured for the planner" in load.stdout
+
         for name, (grpc_port, _) in ports.items():
             with grpc.insecure_channel(f"127.0.0.1:{grpc_port}") as channel:
                 stub = reflection_pb2_grpc.ServerReflectionStub(channel)
