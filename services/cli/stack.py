@@ -100,6 +100,11 @@ def run_up(names: list[str]) -> int:
         for child in stack.children:
             http = f"  http://127.0.0.1:{child.http_port}" if child.http_port else ""
             print(f"  {child.name:<13} grpc://{child.address}{http}")
+        if {"robot", "orchestrator"} <= set(names):
+            # The robot starts with its scene's objects on the table: without a picture of the table cleared the
+            # planner estimates the table from each image (white objects on a white table go unseen more often).
+            print("Set a scene up with the planner's picture of its empty table: dexgrasp sim load --split "
+                  "unseen-objects --index 2")
         print("Ctrl-C stops every service.", flush=True)
         return stack.watch(stop)
     except RuntimeError as exc:
