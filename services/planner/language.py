@@ -70,8 +70,8 @@ class Request:
         return f"all {self.what()}" if self.every else self.what()
 
     def what(self) -> str:
-        """The things asked for, without "all": "red objects", "bottles", "blue yogurt", "objects"."""
-        return " ".join([*sorted(self.colours), self.noun or "objects"])
+        """The things asked for, without "all": "red objects", "bottles", "blue yogurt", "orange object"."""
+        return " ".join([*sorted(self.colours), self.noun or ("objects" if self.every else "object")])
 
 
 def parse_request(text: str) -> Request:

@@ -32,6 +32,9 @@ def test_prompts_are_understood():
     assert not r.every and r.colours == {"blue"} and r.places == {"center"} and r.noun == "yogurt"
     assert parse_request("Clear the table").everything
     assert parse_request("Grasp all edible objects, including food and drinks").noun == "edible food drinks"
+    # What the reasoning names: "The red object is no longer on the table", "No red objects left".
+    assert parse_request("grasp the red one").what() == "red object"
+    assert parse_request("grasp all red objects").what() == "red objects"
 
 
 def test_drinks_find_the_bottle_shape_by_embedding(embedder):
