@@ -56,7 +56,7 @@ def main() -> None:
     rows = []
     try:
         for i, scene in enumerate(generate(args.split, args.episodes, args.seed)):
-            load_set_up(robot, (lambda: None) if args.no_background else orchestrator.capture_background, scene,
+            load_set_up(robot, None if args.no_background else orchestrator.capture_background, scene,
                         args.seed + i)
             before = {o.name: o.position for o in robot.ground_truth().objects}
             t0 = time.perf_counter()

@@ -77,8 +77,7 @@ def run_demo(args: argparse.Namespace) -> int:
         base = f"http://127.0.0.1:{addresses['orchestrator'].http_port}"
         with httpx.Client(base_url=base, timeout=httpx.Timeout(30.0, read=None)) as http, \
                 open(out / "events.jsonl", "w") as log:
-            capture = (lambda: None) if args.no_background else (
-                lambda: http.post("/v1/background").raise_for_status())
+            capture = None if args.no_background else (lambda: http.post("/v1/background").raise_for_status())
             loaded = load_set_up(robot, capture, scene, args.seed)
             start = robot.ground_truth().object(scene.target).position
             print(f"stack up in {time.monotonic() - t0:.0f} s; scene {loaded.scene_id}: {len(loaded.object_names)} "

@@ -36,14 +36,15 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
-def load_set_up(robot, capture_background: Callable[[], Any], scene, seed: int):
+def load_set_up(robot, capture_background: Callable[[], Any] | None, scene, seed: int):
     """Loads `scene` as a person sets up a real workcell: the table cleared first (the scene's table and light,
     no objects) and pictured for the planner through `capture_background` (the orchestrator's), then the
-    objects placed. Returns the robot's `LoadSceneResult` of the full scene."""
+    objects placed. Returns the robot's `LoadSceneResult` of the full scene. None: the objects only."""
     from sim_robot.scene import scenes_to_data
 
-    robot.load_scene(json.dumps(scenes_to_data([scene.cleared()])[0]), seed=seed)
-    capture_background()
+    if capture_background is not None:
+        robot.load_scene(json.dumps(scenes_to_data([scene.cleared()])[0]), seed=seed)
+        capture_background()
     return robot.load_scene(json.dumps(scenes_to_data([scene])[0]), seed=seed)
 
 
@@ -68,8 +69,7 @@ def _load(args: argparse.Namespace) -> int:
     orchestrator = None if args.no_background else OrchestratorClient(
         f"grpc://{args.orchestrator or addresses['orchestrator'][0]}")
     try:
-        loaded = load_set_up(robot, orchestrator.capture_background if orchestrator else (lambda: None), scene,
-                             args.seed)
+        loaded = load_set_up(robot, orchestrator and orchestrator.capture_background, scene, args.seed)
     finally:
         robot.close()
         if orchestrator:
