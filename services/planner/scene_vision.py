@@ -345,6 +345,9 @@ SPLIT_COHERENCE = 0.7  # share of a cluster in its largest piece: below it the t
 # must raise the mean solidity by this much (grounding 0 to +5.4 points on the nine sets of seeds 0-2, disco
 # most; 0, 0.02 and 0.1 gained less on seeds 0-1).
 SPLIT_CONVEXITY_GAIN = 0.05
+NECK_WIDTH = 0.65  # of the body's widest row: a narrower colour piece standing on its top is its neck
+NECK_UPRIGHT = 1.3  # a neck's column span over its widest row: more is a piece lying across
+NECK_OFFSET = 0.1  # of the body's widest row: a neck rises from the middle of its shoulder
 
 
 def _with_lids(parts: list[np.ndarray], faint: np.ndarray) -> list[np.ndarray]:
@@ -433,10 +436,33 @@ def _split_by_colour(part: np.ndarray, rgb: np.ndarray, min_area: float) -> list
         target = max(touching or big, key=lambda b: b.sum())
         target |= p
     opened = [cv2.morphologyEx(b.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool) for b in big]
-    opened = [b for b in opened if b.sum() >= min_area]
+    opened = _necks_rejoined([b for b in opened if b.sum() >= min_area])
     if len(opened) < 2 or np.mean([_solidity(b) for b in opened]) < _solidity(part) + SPLIT_CONVEXITY_GAIN:
         return [part]
     return opened
+
+
+def _necks_rejoined(pieces: list[np.ndarray]) -> list[np.ndarray]:
+    """Colour pieces with a piece that stands on another's top put back together: a bottle's neck and cap
+    (another colour than its body, NECK_WIDTH of its width or less) rises from the middle of its shoulder."""
+    kernel = np.ones((3, 3), np.uint8)
+    spans = []
+    for p in pieces:
+        ys, xs = np.nonzero(p)
+        spans.append((xs.min(), xs.max(), ys.min(), xs.mean(), int(np.bincount(ys).max())))
+    order = sorted(range(len(pieces)), key=lambda i: -pieces[i].sum())
+    kept: list[int] = []
+    for i in order:
+        x0, x1, top, centre, width = spans[i]
+        grown = cv2.dilate(pieces[i].astype(np.uint8), kernel).astype(bool)
+        upright = x1 - x0 + 1 <= NECK_UPRIGHT * width  # a neck's sides are vertical: a lying marker's are not
+        body = next((j for j in kept if upright and (grown & pieces[j]).any() and width <= NECK_WIDTH * spans[j][4]
+                     and abs(centre - spans[j][3]) <= NECK_OFFSET * spans[j][4] and top < spans[j][2]), None)
+        if body is None:
+            kept.append(i)
+        else:
+            pieces[body] = pieces[body] | pieces[i]
+    return [pieces[i] for i in sorted(kept)]
 
 
 def _coherent_pieces(cluster: np.ndarray | None, k: int) -> list[np.ndarray]:

@@ -463,6 +463,24 @@ def test_colour_split_separates_three_touching_objects_of_three_colours():
     assert abs(centres[0] - 50) < 8 and abs(centres[1] - 120) < 8 and abs(centres[2] - 195) < 8, centres
 
 
+def test_a_bottles_neck_of_another_colour_stays_with_its_body_a_marker_behind_a_box_does_not():
+    """A bottle's neck carries its cap's colour: the colour split would make it an object of its own and leave
+    the body a can. A narrow upright piece rising from the middle of another's top goes back to it; a marker
+    lying behind a box, to one side, stays apart."""
+    from services.planner.scene_vision import _split_by_colour
+
+    rgb = np.full((140, 260, 3), 235, dtype=np.uint8)
+    cv2.rectangle(rgb, (40, 60), (72, 110), (40, 150, 60), -1)  # a green bottle's body
+    cv2.rectangle(rgb, (50, 30), (62, 62), (120, 120, 125), -1)  # its grey neck and cap
+    cv2.rectangle(rgb, (170, 60), (240, 120), (240, 170, 30), -1)  # an orange box
+    cv2.line(rgb, (150, 15), (190, 58), (210, 30, 30), 16)  # a red marker lying behind it, to the left
+    bottle = (rgb[:, :130] != 235).any(axis=2)
+    assert len(_split_by_colour(bottle, rgb[:, :130], 200)) == 1
+    pair = (rgb[:, 130:] != 235).any(axis=2)
+    pieces = _split_by_colour(pair, rgb[:, 130:], 200)
+    assert len(pieces) == 2 and min(p.sum() for p in pieces) > 300
+
+
 def test_a_one_object_prompt_is_proposed_by_its_own_noun_and_grounds_back_to_it(make_planner):
     scene = generate("unseen-objects", 3, 0)[2]  # the red paper cup: its outline reads as a box
     with Emulator(scene) as emu:
