@@ -11,7 +11,6 @@ on the table (right/centre/left, as the paper's prompt orders grasps; front/back
 
 from __future__ import annotations
 
-from collections import Counter
 from dataclasses import dataclass, field
 
 import cv2
@@ -352,26 +351,33 @@ NECK_OFFSET = 0.1  # of the body's widest row: a neck rises from the middle of i
 
 def _with_lids(parts: list[np.ndarray], faint: np.ndarray) -> list[np.ndarray]:
     """Each object with the faint face it carries: a region that differs from the empty table only a little
-    (a white lid lit like the table, darker or brighter), touching this object and no other, where a top face
-    shows — above the object's centre and within its width (the head camera looks down on an object's top
-    above its sides; shadows fall around its foot, and a faint gap between two objects touches both)."""
+    (a white lid lit like the table, darker or brighter), touching this object, where a top face shows — above
+    the object's centre and within its width (the head camera looks down on an object's top above its sides;
+    shadows fall around its foot) — and where no other object it touches has its top (a faint gap between two
+    objects lies on top of the front one and beside or on top of the back one)."""
     count, labels = cv2.connectedComponents(faint.astype(np.uint8), connectivity=8)
     if count <= 1 or not parts:
         return parts
     kernel = np.ones((3, 3), np.uint8)
     touching = [set(np.unique(labels[cv2.dilate(p.astype(np.uint8), kernel) > 0])) - {0} for p in parts]
-    owners = Counter(lab for touched in touching for lab in touched)
     rows = np.arange(faint.shape[0])[:, None]
     cols = np.arange(faint.shape[1])[None, :]
+    tops, on_top = [], []  # where each part's top face may show; how much of each faint region lies there
+    for part in parts:
+        ys, xs = np.nonzero(part)
+        tops.append((rows < ys.mean()) & (cols >= xs.min() - LID_SPAN) & (cols <= xs.max() + LID_SPAN))
+        on_top.append(np.bincount(labels[tops[-1]], minlength=count))
+    owner = {}
+    for lab in set().union(*touching):
+        fits = sorted(((on_top[k][lab], k) for k, touched in enumerate(touching) if lab in touched), reverse=True)
+        # Touching two objects, it is the lid of the one it lies on top of, when it lies on top of only that one
+        # (a white lid touching the plum behind its can); on top of both, it is a gap between them.
+        if fits[0][0] and (len(fits) == 1 or fits[1][0] == 0):
+            owner[lab] = fits[0][1]
     grown = []
-    for part, touched in zip(parts, touching):
-        mine = [lab for lab in touched if owners[lab] == 1]
-        if mine:
-            ys, xs = np.nonzero(part)
-            lid = (np.isin(labels, mine) & (rows < ys.mean())
-                   & (cols >= xs.min() - LID_SPAN) & (cols <= xs.max() + LID_SPAN))
-            part = part | lid
-        grown.append(part)
+    for k, part in enumerate(parts):
+        mine = [lab for lab, o in owner.items() if o == k]
+        grown.append(part | (np.isin(labels, mine) & tops[k]) if mine else part)
     return grown
 
 

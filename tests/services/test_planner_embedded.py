@@ -481,6 +481,24 @@ def test_a_bottles_neck_of_another_colour_stays_with_its_body_a_marker_behind_a_
     assert len(pieces) == 2 and min(p.sum() for p in pieces) > 300
 
 
+def test_a_faint_lid_touching_the_object_behind_goes_to_the_one_it_lies_on_a_gap_between_two_to_neither():
+    from services.planner.scene_vision import _with_lids
+
+    shape = (140, 200)
+    can, plum, lid = np.zeros(shape, bool), np.zeros(shape, np.uint8), np.zeros(shape, bool)
+    can[60:110, 40:71] = True
+    plum = cv2.circle(plum, (55, 39), 10, 1, -1).astype(bool)  # behind the can: its foot touches the can's lid
+    lid[50:60, 40:71] = True
+    grown_can, grown_plum = _with_lids([can, plum], lid)
+    assert grown_can.sum() == can.sum() + lid.sum() and (grown_plum == plum).all()
+
+    left, right, gap = np.zeros(shape, bool), np.zeros(shape, bool), np.zeros(shape, bool)
+    left[60:110, 120:151] = True
+    right[60:110, 153:184] = True
+    gap[60:80, 151:153] = True  # a faint strip between two boxes side by side, on top of neither alone
+    assert all((g == p).all() for g, p in zip(_with_lids([left, right], gap), [left, right]))
+
+
 def test_a_one_object_prompt_is_proposed_by_its_own_noun_and_grounds_back_to_it(make_planner):
     scene = generate("unseen-objects", 3, 0)[2]  # the red paper cup: its outline reads as a box
     with Emulator(scene) as emu:
