@@ -52,6 +52,7 @@ TWO_COLOUR_SHARE = 0.25
 # 30-scene sets (grounding on the covers +3.8 / +3.4 points, under the lightings +2.7 / +1.7, white table +0.6 /
 # 0; a cost of 0 or 12 gained less, a share of 0.15 lost under the lightings), checked on seed 2 (docs/planner.md).
 SECOND_COLOUR_COST = 6.0
+PATTERN_PIECE = 2  # [px at half size] the least piece of a pattern's colour that counts
 
 # Shape classes a silhouette can tell apart, each with the everyday things that usually look like it; the
 # language side compares a prompt's noun with these words by sentence embedding.
@@ -102,6 +103,7 @@ class SeenObject:
     neighbours: list[int] = field(default_factory=list)
     features: np.ndarray = field(default_factory=lambda: np.zeros(0))  # categories.FEATURE_NAMES
     category_probs: dict[str, float] = field(default_factory=dict)  # empty without a category model
+    patterned: bool = False  # two colours, the lesser in several pieces (stripes, checks, dots)
 
     @property
     def area(self) -> int:
@@ -314,7 +316,8 @@ class SceneVision:
             rgb, dists = _named_colour(balanced[inner if inner.sum() >= 8 else coloured])
             # A pattern's colours vote together, and the one a person names (the base of a red-striped bottle)
             # may lose to the other: each of two distinct colours names the object too.
-            for cluster in _two_colours(coloured, balanced):
+            colours = _two_colours(coloured, balanced)
+            for cluster in colours:
                 dists = np.minimum(dists, _named_colour(balanced[cluster])[1] + SECOND_COLOUR_COST)
             if part is not coloured and COLOUR_NAMES[int(np.argmin(dists))] in ACHROMATIC:
                 # A white can's shaded body reads grey, its lid white: a body without a hue may be named by the
@@ -331,7 +334,7 @@ class SceneVision:
             found.append(SeenObject(box=box, mask=full, rgb=rgb, colour=COLOUR_NAMES[int(np.argmin(dists))],
                                     colour_distances=dists, shape=_shape_class(part), size="",
                                     centre=(float(xs.mean()), float(ys.mean())), features=features,
-                                    category_probs=probs))
+                                    category_probs=probs, patterned=_patterned(colours)))
         _describe_layout(found, w, h)
         return sorted(found, key=lambda o: -o.centre[0])
 
@@ -414,6 +417,16 @@ def _two_colours(part: np.ndarray, rgb: np.ndarray) -> list[np.ndarray]:
     """The two colours' pixels of an object of two distinct colours; [] for one of a single colour."""
     cluster = _colour_clusters(part, rgb, TWO_COLOUR_SHARE)
     return [] if cluster is None else [cluster == 0, cluster == 1]
+
+
+def _patterned(colours: list[np.ndarray]) -> bool:
+    """Whether the lesser of an object's two colours lies in several pieces: stripes, checks or dots rather than
+    a cap on a body or two halves."""
+    if not colours:
+        return False
+    lesser = min(colours, key=np.count_nonzero).astype(np.uint8)
+    _, _, stats, _ = cv2.connectedComponentsWithStats(lesser, connectivity=8)
+    return int(np.count_nonzero(stats[1:, cv2.CC_STAT_AREA] >= PATTERN_PIECE)) >= 2
 
 
 def _split_by_colour(part: np.ndarray, rgb: np.ndarray, min_area: float) -> list[np.ndarray]:

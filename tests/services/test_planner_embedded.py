@@ -1,5 +1,7 @@
 """The embedded planner on emulator scenes, judged against the emulator's ground truth."""
 
+import dataclasses
+
 import cv2
 import numpy as np
 import pytest
@@ -323,6 +325,29 @@ def test_an_object_of_two_colours_is_named_by_either():
     plain, striped = seen  # right to left
     assert has_colour(striped, "red") and has_colour(striped, "blue")
     assert has_colour(plain, "blue") and not has_colour(plain, "red")
+
+
+def test_a_pattern_word_picks_the_patterned_object_of_its_colour(embedder):
+    """"The striped red can" beside a plain red one and a red block with a blue cap: the stripes' colour in
+    several bands marks the patterned one; a cap, one piece of another colour, is no pattern. Without a pattern
+    word the cue is not used."""
+    from services.planner.language import Matcher
+    from services.planner.scene_vision import SceneVision
+
+    image = np.full((480, 640, 3), 235, np.uint8)
+    image[200:280, 420:470] = (200, 30, 30)  # a plain red can, on the right
+    image[200:280, 300:350] = (200, 30, 30)
+    for y in range(206, 280, 18):  # white stripes round the middle one
+        image[y:y + 7, 300:350] = (250, 250, 250)
+    image[220:280, 180:230] = (200, 30, 30)  # a red block with a blue cap, on the left
+    image[200:220, 180:230] = (30, 60, 220)
+    seen = SceneVision(DEFAULT_WORKSPACE, background=np.full_like(image, 235)).objects(image)
+    assert [o.patterned for o in seen] == [False, True, False], [o.phrase() for o in seen]
+    matcher = Matcher(embedder)
+    assert matcher.best(parse_request("grasp the striped red can"), seen) is seen[1]
+    unmarked = dataclasses.replace(seen[1], patterned=False)
+    plain = parse_request("grasp the red can")
+    assert matcher.score(plain, unmarked) == matcher.score(plain, seen[1])
 
 
 def test_the_same_image_gives_the_same_objects_every_time():
