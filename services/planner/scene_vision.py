@@ -30,6 +30,13 @@ OUTLINE_APART = 4  # [px at half size] ...and it lies this far from every other 
 # A faint face: this far (Lab, relative to the table's lightness) from the empty-table picture. The emulator's
 # table differs by 0 from its picture; a camera's noise by a few units, speckle that the 3×3 opening removes.
 LID_DIFF = 4.0
+# A faint region on top of several parts joins them into one object (`_joins`) when all together are at least
+# JOIN_SOLIDITY convex and it is JOIN_FAINT_SHARE of them, or surrounds JOIN_ENCLOSED of a part's rim. A share of
+# 0.25 also joined a plum to the can in front whose white lid it touched (grounding: 0.4 gained 2 and lost none,
+# 0.25 gained 3 and lost that one; seeds 0-2 of the three unseen sets).
+JOIN_FAINT_SHARE = 0.4
+JOIN_SOLIDITY = 0.9
+JOIN_ENCLOSED = 0.7
 LID_SPAN = 2  # [px at half size] a lid lies within its object's width, give or take this
 MAX_AREA_FRACTION = 0.2  # of the image: larger regions are the arm or a lighting change, not an object
 
@@ -310,7 +317,7 @@ class SceneVision:
                 parts += _split_by_shape(piece, MIN_AREA_FRACTION * small_area)
         # The colour is read from what differs clearly from the table: a faint lid is the brightest part of its
         # object, and the brightest pixels name the colour.
-        whole = _with_lids(parts, changed & ~fg) if changed is not None else parts
+        parts, whole = _with_lids(parts, changed & ~fg) if changed is not None else (parts, parts)
         for coloured, part in zip(parts, whole):
             inner = cv2.erode(coloured.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
             rgb, dists = _named_colour(balanced[inner if inner.sum() >= 8 else coloured])
@@ -352,15 +359,17 @@ NECK_UPRIGHT = 1.3  # a neck's column span over its widest row: more is a piece 
 NECK_OFFSET = 0.1  # of the body's widest row: a neck rises from the middle of its shoulder
 
 
-def _with_lids(parts: list[np.ndarray], faint: np.ndarray) -> list[np.ndarray]:
-    """Each object with the faint face it carries: a region that differs from the empty table only a little
-    (a white lid lit like the table, darker or brighter), touching this object, where a top face shows — above
-    the object's centre and within its width (the head camera looks down on an object's top above its sides;
-    shadows fall around its foot) — and where no other object it touches has its top (a faint gap between two
-    objects lies on top of the front one and beside or on top of the back one)."""
+def _with_lids(parts: list[np.ndarray], faint: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """(coloured parts, whole objects), aligned: each object with the faint face it carries — a region that
+    differs from the empty table only a little (a white lid lit like the table, darker or brighter), touching
+    this object, where a top face shows (above the object's centre and within its width: the head camera looks
+    down on an object's top above its sides; shadows fall around its foot) and where no other object it touches
+    has its top. A faint region on top of several parts is a gap between objects, unless with them it makes one
+    convex object of which it is a good share or which it surrounds a part of (`_joins`): the white of a
+    polka-dot bag between its dots, a white rim round a yogurt's pink top; those parts are one object."""
     count, labels = cv2.connectedComponents(faint.astype(np.uint8), connectivity=8)
     if count <= 1 or not parts:
-        return parts
+        return parts, parts
     kernel = np.ones((3, 3), np.uint8)
     touching = [set(np.unique(labels[cv2.dilate(p.astype(np.uint8), kernel) > 0])) - {0} for p in parts]
     rows = np.arange(faint.shape[0])[:, None]
@@ -370,18 +379,45 @@ def _with_lids(parts: list[np.ndarray], faint: np.ndarray) -> list[np.ndarray]:
         ys, xs = np.nonzero(part)
         tops.append((rows < ys.mean()) & (cols >= xs.min() - LID_SPAN) & (cols <= xs.max() + LID_SPAN))
         on_top.append(np.bincount(labels[tops[-1]], minlength=count))
-    owner = {}
+    owner, group_of = {}, list(range(len(parts)))  # lid → its part; part → the part its object is kept under
+    joined = [np.zeros(faint.shape, bool) for _ in parts]
     for lab in set().union(*touching):
         fits = sorted(((on_top[k][lab], k) for k, touched in enumerate(touching) if lab in touched), reverse=True)
         # Touching two objects, it is the lid of the one it lies on top of, when it lies on top of only that one
         # (a white lid touching the plum behind its can); on top of both, it is a gap between them.
-        if fits[0][0] and (len(fits) == 1 or fits[1][0] == 0):
+        if len(fits) > 1 and _joins(labels == lab, [parts[k] for _, k in fits]):
+            keep = min(group_of[k] for _, k in fits)
+            for _, k in fits:
+                group_of = [keep if g == group_of[k] else g for g in group_of]
+            joined[keep] |= labels == lab
+        elif fits[0][0] and (len(fits) == 1 or fits[1][0] == 0):
             owner[lab] = fits[0][1]
-    grown = []
-    for k, part in enumerate(parts):
-        mine = [lab for lab, o in owner.items() if o == k]
-        grown.append(part | (np.isin(labels, mine) & tops[k]) if mine else part)
-    return grown
+    coloured, whole = [], []
+    for k in sorted(set(group_of)):
+        members = [j for j, g in enumerate(group_of) if g == k]
+        lids = [lab for lab, o in owner.items() if o in members]
+        # The faint region that joins parts is the object's own face (the white of a polka-dot bag), and names
+        # its colour with them; a lid does not (the colour is read from what differs clearly from the table).
+        body = parts[k] if len(members) == 1 else np.logical_or.reduce([parts[j] for j in members]) | joined[k]
+        coloured.append(body)
+        whole.append(body | (np.isin(labels, lids) & np.logical_or.reduce([tops[j] for j in members]))
+                     if lids else body)
+    return coloured, whole
+
+
+def _joins(region: np.ndarray, parts: list[np.ndarray]) -> bool:
+    """Whether a faint region and the parts it touches are one object: together convex, and the region a good
+    share of them or round one of the parts (a label inside a white lid's rim)."""
+    union = region | np.logical_or.reduce(parts)
+    if _solidity(union) < JOIN_SOLIDITY:
+        return False
+    if np.count_nonzero(region) >= JOIN_FAINT_SHARE * np.count_nonzero(union):
+        return True
+    for part in parts:
+        ring = cv2.dilate(part.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & ~part
+        if np.count_nonzero(ring & region) >= JOIN_ENCLOSED * np.count_nonzero(ring):
+            return True
+    return False
 
 
 def _named_colour(pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -514,14 +514,30 @@ def test_a_faint_lid_touching_the_object_behind_goes_to_the_one_it_lies_on_a_gap
     can[60:110, 40:71] = True
     plum = cv2.circle(plum, (55, 39), 10, 1, -1).astype(bool)  # behind the can: its foot touches the can's lid
     lid[50:60, 40:71] = True
-    grown_can, grown_plum = _with_lids([can, plum], lid)
+    _, (grown_can, grown_plum) = _with_lids([can, plum], lid)
     assert grown_can.sum() == can.sum() + lid.sum() and (grown_plum == plum).all()
 
     left, right, gap = np.zeros(shape, bool), np.zeros(shape, bool), np.zeros(shape, bool)
     left[60:110, 120:151] = True
     right[60:110, 153:184] = True
     gap[60:80, 151:153] = True  # a faint strip between two boxes side by side, on top of neither alone
-    assert all((g == p).all() for g, p in zip(_with_lids([left, right], gap), [left, right]))
+    assert all((g == p).all() for g, p in zip(_with_lids([left, right], gap)[1], [left, right]))
+
+
+def test_a_white_bags_faint_body_joins_its_coloured_bands_a_faint_gap_between_two_blocks_does_not():
+    """A white bag with orange ends on the white table: its shaded white differs from the table only faintly, so
+    the two ends are seen apart — one object with the white between them, which is most of it. Two orange blocks
+    with a faint strip between them stay two."""
+    from services.planner.scene_vision import SceneVision
+
+    image = np.full((480, 640, 3), 235, np.uint8)
+    image[200:300, 200:260] = 222  # the bag's white, a little darker than the table
+    image[200:222, 200:260] = image[278:300, 200:260] = (200, 110, 20)  # its orange ends
+    image[200:300, 400:440] = image[200:300, 450:490] = (200, 110, 20)  # two blocks...
+    image[200:300, 440:450] = 222  # ...and a faint strip between them
+    seen = SceneVision(DEFAULT_WORKSPACE, background=np.full_like(image, 235)).objects(image)
+    assert len(seen) == 3, [o.phrase() for o in seen]
+    np.testing.assert_allclose(seen[2].box, [200, 200, 260, 300], atol=3)
 
 
 def test_a_one_object_prompt_is_proposed_by_its_own_noun_and_grounds_back_to_it(make_planner):
