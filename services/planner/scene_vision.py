@@ -386,9 +386,11 @@ def _with_lids(parts: list[np.ndarray], faint: np.ndarray) -> tuple[list[np.ndar
         # Touching two objects, it is the lid of the one it lies on top of, when it lies on top of only that one
         # (a white lid touching the plum behind its can); on top of both, it is a gap between them.
         if len(fits) > 1 and _joins(labels == lab, [parts[k] for _, k in fits]):
-            keep = min(group_of[k] for _, k in fits)
-            for _, k in fits:
-                group_of = [keep if g == group_of[k] else g for g in group_of]
+            merged = {group_of[k] for _, k in fits}
+            keep = min(merged)
+            for g in merged - {keep}:
+                joined[keep] |= joined[g]
+            group_of = [keep if g in merged else g for g in group_of]
             joined[keep] |= labels == lab
         elif fits[0][0] and (len(fits) == 1 or fits[1][0] == 0):
             owner[lab] = fits[0][1]

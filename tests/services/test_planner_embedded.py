@@ -540,6 +540,20 @@ def test_a_white_bags_faint_body_joins_its_coloured_bands_a_faint_gap_between_tw
     np.testing.assert_allclose(seen[2].box, [200, 200, 260, 300], atol=3)
 
 
+def test_faint_faces_joining_parts_in_a_chain_make_one_object_with_all_of_them():
+    """Three orange bands of one white bag, the white between each two: both white regions belong to the one
+    object, whatever order the parts come in."""
+    from services.planner.scene_vision import _with_lids
+
+    shape = (120, 60)
+    bands = [np.zeros(shape, bool) for _ in range(3)]
+    bands[0][105:, :] = bands[1][:15, :] = bands[2][55:65, :] = True  # bottom, top, middle
+    faint = np.zeros(shape, bool)
+    faint[15:55, :] = faint[65:105, :] = True
+    coloured, whole = _with_lids(bands, faint)
+    assert len(coloured) == 1 and coloured[0].all() and whole[0].all()
+
+
 def test_a_one_object_prompt_is_proposed_by_its_own_noun_and_grounds_back_to_it(make_planner):
     scene = generate("unseen-objects", 3, 0)[2]  # the red paper cup: its outline reads as a box
     with Emulator(scene) as emu:
