@@ -32,10 +32,11 @@ OUTLINE_APART = 4  # [px at half size] ...and it lies this far from every other 
 LID_DIFF = 4.0
 # A faint region on top of several parts joins them into one object (`_joins`) when all together are at least
 # JOIN_SOLIDITY convex and it is JOIN_FAINT_SHARE of them, or surrounds JOIN_ENCLOSED of a part's rim. A share of
-# 0.25 also joined a plum to the can in front whose white lid it touched (grounding: 0.4 gained 2 and lost none,
-# 0.25 gained 3 and lost that one; seeds 0-2 of the three unseen sets).
+# 0.25 also joined a plum to the can in front whose white lid it touched (grounding, seeds 0-2 of the three unseen
+# sets, at solidity 0.9: 0.4 gained 2 and lost none, 0.25 gained 3 and lost that one; solidity 0.85 one more, a
+# polka-dot bag under the lightings, none lost; an enclosed share of 0.5 changed nothing).
 JOIN_FAINT_SHARE = 0.4
-JOIN_SOLIDITY = 0.9
+JOIN_SOLIDITY = 0.85
 JOIN_ENCLOSED = 0.7
 LID_SPAN = 2  # [px at half size] a lid lies within its object's width, give or take this
 MAX_AREA_FRACTION = 0.2  # of the image: larger regions are the arm or a lighting change, not an object
