@@ -386,13 +386,14 @@ def _with_lids(parts: list[np.ndarray], faint: np.ndarray) -> tuple[list[np.ndar
         fits = sorted(((on_top[k][lab], k) for k, touched in enumerate(touching) if lab in touched), reverse=True)
         # Touching two objects, it is the lid of the one it lies on top of, when it lies on top of only that one
         # (a white lid touching the plum behind its can); on top of both, it is a gap between them.
-        if len(fits) > 1 and _joins(labels == lab, [parts[k] for _, k in fits]):
+        region = labels == lab
+        if len(fits) > 1 and _joins(region, [parts[k] for _, k in fits]):
             merged = {group_of[k] for _, k in fits}
             keep = min(merged)
             for g in merged - {keep}:
                 joined[keep] |= joined[g]
             group_of = [keep if g in merged else g for g in group_of]
-            joined[keep] |= labels == lab
+            joined[keep] |= region
         elif fits[0][0] and (len(fits) == 1 or fits[1][0] == 0):
             owner[lab] = fits[0][1]
     coloured, whole = [], []
