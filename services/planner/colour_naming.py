@@ -38,8 +38,11 @@ WARM_GREY_CHROMA = 30.0
 YELLOW_HUE = 85.0  # warm hues above it are yellow, below orange
 PINK_LIGHT = 165.0  # red hues lighter than this (and not deep) are pink
 PINK_CHROMA = 70.0
-MAGENTA_LIGHT = 190.0  # magenta hues lighter than this, or paler than MAGENTA_CHROMA, are pink
+MAGENTA_LIGHT = 190.0  # magenta hues lighter than this, or paler than MAGENTA_CHROMA past PURPLE_HUE, are pink
 MAGENTA_CHROMA = 45.0
+# A purple can's dull side is as pale as a pink in shade, but bluer: on the white table (seeds 7-8) the purple
+# objects' hues were 312-319°, the pink ones' 326-357°.
+PURPLE_HUE = 322.0
 DARK_RED = 110.0  # red hues darker than this and paler than DARK_RED_CHROMA are brown
 DARK_RED_CHROMA = 45.0
 FAMILY_NAMES = ("red", "warm", "green", "blue", "magenta")
@@ -68,7 +71,7 @@ def _name_in_family(family: str, light: float, chroma: float, hue: float) -> str
             return "pink"
         return "brown" if light < DARK_RED and chroma < DARK_RED_CHROMA else "red"
     if family == "magenta":
-        return "pink" if light > MAGENTA_LIGHT or chroma < MAGENTA_CHROMA else "purple"
+        return "pink" if light > MAGENTA_LIGHT or (chroma < MAGENTA_CHROMA and hue > PURPLE_HUE) else "purple"
     return family
 
 

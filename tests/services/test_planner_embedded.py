@@ -128,6 +128,8 @@ def test_verification_tells_a_held_object_from_a_dropped_one(make_planner):
     ((245, 140, 20), "orange"), ((120, 40, 170), "purple"), ((245, 160, 200), "pink"), ((240, 240, 240), "white"),
     ((20, 20, 20), "black"), ((110, 70, 30), "brown"), ((150, 150, 150), "grey"),
     ((15, 5, 35), "black"),  # a black box's lit face, tinted navy: its hue is noise (it was named pink)
+    ((115, 80, 140), "purple"),  # a purple can's dull side, hue 314° (it was named pink)
+    ((135, 75, 110), "pink"),  # a pink jar in shade, as dull but hue 343°
 ])  # fmt: skip
 def test_colour_names_from_pixels(rgb, name):
     from services.planner.colour_naming import COLOUR_NAMES, colour_scores
