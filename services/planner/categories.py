@@ -30,6 +30,10 @@ MODEL_PATH = Path(__file__).with_name("data") / "categories.json"
 # The outline's corners (a polygon fitted within 2 % of the perimeter), the share of it on long straight edges and
 # two Hu moments tell a box's straight-sided outline from a cylinder's and a ball's: zero-shot accuracy on the
 # unseen objects' detections 56 → 65 %, boxes found 34 → 66 % (at p ≥ 0.4), balls 68 → 85 % (docs/planner.md).
+# The outline's height in the image (log of its share of the image height): with `y` and `log_area` it says how
+# tall the object stands, which the area alone blurs with its width — only a tall cylinder is surely a jar, a tall
+# box a juice box. Refitted with it (2026-12-25), zero-shot accuracy on the unseen objects' detections (60 scenes)
+# seed 7 0.721 → 0.744, seed 0 0.746 → 0.764 (0.736 / 0.752 from the refit alone) (docs/planner.md).
 # The lit faces (the pixels near the object's own brightest, so a light's brightness or colour cancels): how much
 # of the object they cover, how high in it they lie and how much of its upper band they fill. Light from above
 # makes a closed top bright and the sides darker; a cup's open top shows its inner wall instead, a box its lid, a
@@ -38,7 +42,7 @@ MODEL_PATH = Path(__file__).with_name("data") / "categories.json"
 # unchanged but with a lower log-loss (1.93 → 1.78; docs/planner.md).
 SILHOUETTE_FEATURES = ("aspect", "fill", "circularity", "solidity", "height_over_width", "log_area", "y", "x",
                        "top_width", "bottom_width", "width_spread", "ellipse_overlap", "notch_depth",
-                       "corners", "straight_share", "hu2", "hu3")  # fmt: skip
+                       "corners", "straight_share", "hu2", "hu3", "log_height")  # fmt: skip
 BODY_FEATURES = tuple(f"body_{name}" for name in SILHOUETTE_FEATURES)
 FEATURE_NAMES = SILHOUETTE_FEATURES + ("lit_share", "lit_height", "lit_top_band") + BODY_FEATURES
 # The model averages a softmax on the silhouette of the object's body alone with one on the whole object's
@@ -132,6 +136,7 @@ def _region_features(mask: np.ndarray, rgb: np.ndarray) -> np.ndarray:
         edges[edges > STRAIGHT_EDGE * np.sqrt(area)].sum() / max(perimeter, 1.0),
         hu[1],
         hu[2],
+        np.log(h / height),
         *_lit_faces(mask[window], rgb[window]),
     ], dtype=np.float64)  # fmt: skip
 

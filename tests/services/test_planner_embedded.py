@@ -157,6 +157,22 @@ def test_category_model_is_fitted_on_the_seen_objects_only():
     assert len(model.views) == 2 and len(model.views[0].columns) < len(FEATURE_NAMES)
 
 
+def test_an_outlines_height_in_the_image_is_a_category_cue_of_both_views():
+    """Two outlines of one area, one standing twice as tall: their height feature differs by log 2 (how tall
+    the object stands, which the area blurs with its width), and the shipped model reads it in both views."""
+    from services.planner.categories import FEATURE_NAMES, CategoryModel, region_features
+
+    image = np.full((100, 100, 3), 200.0, dtype=np.float32)
+    tall, wide = np.zeros((100, 100), dtype=bool), np.zeros((100, 100), dtype=bool)
+    tall[30:70, 40:60] = True
+    wide[40:60, 30:70] = True
+    column = FEATURE_NAMES.index("log_height")
+    gap = region_features(tall, image)[column] - region_features(wide, image)[column]
+    assert abs(gap - np.log(2)) < 0.05
+    views = CategoryModel.load().views
+    assert all({column, FEATURE_NAMES.index("body_log_height")} & set(v.columns) for v in views)
+
+
 def test_lit_faces_tell_a_closed_top_from_an_open_one_under_any_light_level():
     """A yogurt's lit lid fills its upper band; a cup's opening shows its shaded inner wall there instead. The
     features are relative to the object's own brightest, so a dimmer light leaves them as they are."""
