@@ -538,7 +538,10 @@ def _coherent_pieces(cluster: np.ndarray | None, k: int) -> list[np.ndarray]:
     return pieces
 
 
-PLACE_BOUNDS = (0.38, 0.62)  # of the objects' spread: left/centre/right and back/middle/front
+# Of the objects' spread: left/centre/right and back/middle/front, by thirds as a person names places (the
+# evaluation's instructions do). Narrower middle bounds (0.38 / 0.62) cost the objects near a boundary their place
+# word: thirds gained 11 instructions and lost 3 on the nine grounding sets of seeds 0-2 (docs/planner.md).
+PLACE_BOUNDS = (0.34, 0.66)
 # Of the region's deepest inside distance: the cores that seed a shape split, tried in turn. Two objects pressed
 # together (a cup against a bottle, two boxes side by side) have one core at half the depth and two deeper
 # down (grounding 0 to +1.7 points on the unseen backgrounds, 0 to +1.1 under the lightings, seeds 0-2).

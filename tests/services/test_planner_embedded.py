@@ -287,6 +287,9 @@ def test_a_place_word_holds_over_its_whole_third():
     near, far = _seen(fx=0.3), _seen(fx=0.05)
     assert matcher.score(request, near) == matcher.score(request, far)
     assert matcher.score(request, _seen(fx=0.7)) < matcher.score(request, near)
+    middle = parse_request("grasp the red object in the middle")  # the middle third reaches 0.34 of the spread
+    assert matcher.score(middle, _seen(fx=0.35)) == matcher.score(middle, _seen(fx=0.5)) > matcher.score(
+        middle, _seen(fx=0.3))
 
 
 def _seen(fx: float):
