@@ -27,6 +27,7 @@ from dexgrasp_client.errors import DexgraspError
 
 from .core import Planner
 from .language import np_iou
+from .scene_vision import PLACE_BOUNDS
 
 IOU_THRESHOLD = 0.5
 MIN_VISIBLE_PIXELS = 150  # an object this small in the head image is too hidden to be named
@@ -96,8 +97,9 @@ def _place_words(box: np.ndarray, boxes: Iterable[np.ndarray]) -> str:
     x = (box[0] + box[2]) / 2
     if np.ptp(xs) < 1:
         return ""
-    f = (x - xs.min()) / np.ptp(xs)
-    return " on the right" if f > 0.66 else " on the left" if f < 0.34 else " in the middle"
+    f = (x - xs.min()) / np.ptp(xs)  # by thirds of the truth's spread, the planner's own place convention
+    low, high = PLACE_BOUNDS
+    return " on the right" if f > high else " on the left" if f < low else " in the middle"
 
 
 def _matched(box: np.ndarray, boxes: dict[str, np.ndarray]) -> tuple[str | None, float]:

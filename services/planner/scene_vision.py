@@ -538,8 +538,9 @@ def _coherent_pieces(cluster: np.ndarray | None, k: int) -> list[np.ndarray]:
     return pieces
 
 
-# Of the objects' spread: left/centre/right and back/middle/front, by thirds as a person names places (the
-# evaluation's instructions do). Narrower middle bounds (0.38 / 0.62) cost the objects near a boundary their place
+# Of the objects' spread: left/centre/right and back/middle/front, by thirds as a person names places; the
+# evaluation writes its instructions' place words by the same bounds, so a change here changes the benchmark too.
+# Narrower middle bounds (0.38 / 0.62) cost the objects near a boundary their place
 # word: thirds gained 11 instructions and lost 3 on the nine grounding sets of seeds 0-2 (docs/planner.md).
 PLACE_BOUNDS = (0.34, 0.66)
 # Of the region's deepest inside distance: the cores that seed a shape split, tried in turn. Two objects pressed
