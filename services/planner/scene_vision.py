@@ -314,7 +314,8 @@ class SceneVision:
                 # or the robot's own hand (grounding 76.2 → 82.9 % on 30 unseen-object scenes). With one, both
                 # are background, and the rule only lost objects near the edge (84.0 → 82.3 %).
                 continue
-            for piece in _split_by_colour(labels == i, balanced, MIN_AREA_FRACTION * small_area):
+            gain = SPLIT_CONVEXITY_GAIN if cast is not None else 0.0
+            for piece in _split_by_colour(labels == i, balanced, MIN_AREA_FRACTION * small_area, gain):
                 parts += _split_by_shape(piece, MIN_AREA_FRACTION * small_area)
         # The colour is read from what differs clearly from the table: a faint lid is the brightest part of its
         # object, and the brightest pixels name the colour.
@@ -351,9 +352,11 @@ SPLIT_SEPARATION = 12.0  # chromaticity distance (×100) between two colour clus
 SPLIT_MIN_SHARE = 0.15  # each cluster's share of the region for a split
 SPLIT_COHERENCE = 0.7  # share of a cluster in its largest piece: below it the two colours are a pattern
 # Two objects that touch make a less convex region than each alone; two faces of one box lit by different
-# coloured spots (disco), or a two-tone object, split into pieces no more convex than the whole. A colour split
-# must raise the mean solidity by this much (grounding 0 to +5.4 points on the nine sets of seeds 0-2, disco
-# most; 0, 0.02 and 0.1 gained less on seeds 0-1).
+# coloured spots (disco), or a two-tone object, split into pieces no more convex than the whole. Under a coloured
+# light's cast a colour split must raise the mean solidity by this much (grounding 0 to +5.4 points on the nine
+# sets of seeds 0-2, disco most); under a neutral light by nothing, as the faces of one object differ there in
+# lightness, not colour: a cup in front of a box, a jar behind a bottle (white table +0 / +1.1 / +1.7 points on
+# seeds 0-2, +0.6 on seed 7; docs/planner.md).
 SPLIT_CONVEXITY_GAIN = 0.05
 NECK_WIDTH = 0.65  # of the body's widest row: a narrower colour piece standing on its top is its neck
 NECK_UPRIGHT = 1.3  # a neck's column span over its widest row: more is a piece lying across
@@ -469,7 +472,7 @@ def _patterned(colours: list[np.ndarray]) -> bool:
     return int(np.count_nonzero(stats[1:, cv2.CC_STAT_AREA] >= PATTERN_PIECE)) >= 2
 
 
-def _split_by_colour(part: np.ndarray, rgb: np.ndarray, min_area: float) -> list[np.ndarray]:
+def _split_by_colour(part: np.ndarray, rgb: np.ndarray, min_area: float, gain: float) -> list[np.ndarray]:
     """One region as one or more objects: objects that touch in the image but differ in colour are separated
     by their colour clusters (`_colour_clusters`); a pattern, whose colours interleave in many pieces, stays one
     object; pieces too small to be an object go back to their largest neighbour."""
@@ -496,7 +499,7 @@ def _split_by_colour(part: np.ndarray, rgb: np.ndarray, min_area: float) -> list
         target |= p
     opened = [cv2.morphologyEx(b.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool) for b in big]
     opened = _necks_rejoined([b for b in opened if b.sum() >= min_area])
-    if len(opened) < 2 or np.mean([_solidity(b) for b in opened]) < _solidity(part) + SPLIT_CONVEXITY_GAIN:
+    if len(opened) < 2 or np.mean([_solidity(b) for b in opened]) <= _solidity(part) + gain:
         return [part]
     return opened
 
@@ -550,9 +553,12 @@ SHAPE_PEAKS = (0.5, 0.6, 0.7)
 
 
 def _solidity(mask: np.ndarray) -> float:
+    """Pixels over the pixels of their convex hull, at most 1. (The hull polygon's area through the pixel
+    centres leaves out half a pixel all round: small pieces read more convex than large ones, up to 1.4.)"""
     contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    hull = cv2.contourArea(cv2.convexHull(max(contours, key=cv2.contourArea)))
-    return float(mask.sum()) / max(hull, 1.0)
+    hull = np.zeros(mask.shape, np.uint8)
+    cv2.fillConvexPoly(hull, cv2.convexHull(np.vstack(contours)), 1)
+    return float(mask.sum()) / max(float(hull.sum()), 1.0)
 
 
 def _split_by_shape(part: np.ndarray, min_area: float) -> list[np.ndarray]:

@@ -503,10 +503,44 @@ def test_colour_split_separates_three_touching_objects_of_three_colours():
     cv2.circle(rgb, (120, 90), 40, (40, 70, 200), -1)  # the blue jar, round
     cv2.rectangle(rgb, (160, 60), (230, 120), (230, 200, 30), -1)  # the yellow box, low
     part = (rgb != 235).any(axis=2)
-    pieces = _split_by_colour(part, rgb, 400)
+    pieces = _split_by_colour(part, rgb, 400, gain=0.0)
     assert len(pieces) == 3
     centres = sorted(float(np.nonzero(p)[1].mean()) for p in pieces)
     assert abs(centres[0] - 50) < 8 and abs(centres[1] - 120) < 8 and abs(centres[2] - 195) < 8, centres
+
+
+def test_solidity_is_one_for_any_filled_convex_shape_and_less_for_a_concave_one():
+    """Measured against the hull polygon's area, a 4×4 square read 1.56 and a 40×40 one 1.05: small colour pieces
+    looked more convex than their whole, large ones less, and the split decision leant on their size."""
+    from services.planner.scene_vision import _solidity
+
+    for side in (4, 12, 40):
+        square = np.zeros((60, 60), bool)
+        square[5:5 + side, 5:5 + side] = True
+        assert _solidity(square) == pytest.approx(1.0, abs=0.02), side
+    disc = cv2.circle(np.zeros((60, 60), np.uint8), (30, 30), 20, 1, -1).astype(bool)
+    assert 0.95 <= _solidity(disc) <= 1.0
+    ell = np.zeros((60, 60), bool)
+    ell[5:45, 5:15] = ell[35:45, 5:45] = True  # an L: 700 of the hull's ~1,230 pixels
+    assert 0.5 < _solidity(ell) < 0.65
+
+
+@pytest.mark.parametrize("seed, index, name, instruction", [
+    (1, 16, "yellow_paper_cup_01", "Grasp the yellow paper cup on the right."),  # in front of a black box
+    (2, 14, "purple_soda_can_01", "Grasp the purple soda can on the right."),  # beside a black spice jar
+])
+def test_under_a_neutral_light_two_touching_objects_of_two_colours_are_two(make_planner, seed, index, name,
+                                                                          instruction):
+    """The colour split needs its pieces more convex than the whole only under a coloured light, whose spots
+    colour one box's faces apart; under white light one object's faces differ in lightness, not colour, and the
+    cup and the box it stands in front of were one "black box" (IoU 0.22 with the cup)."""
+    from services.planner.language import np_iou
+
+    scene = generate("unseen-objects", index + 1, seed)[index]
+    with Emulator(scene) as emu:
+        head, empty, truth = emu.render("head"), evaluation._empty_table(emu), evaluation._truth_boxes(emu)
+    found = make_planner(empty).ground(instruction, head)
+    assert np_iou(found.box, truth[name]) >= 0.5
 
 
 def test_a_bottles_neck_of_another_colour_stays_with_its_body_a_marker_behind_a_box_does_not():
@@ -521,9 +555,9 @@ def test_a_bottles_neck_of_another_colour_stays_with_its_body_a_marker_behind_a_
     cv2.rectangle(rgb, (170, 60), (240, 120), (240, 170, 30), -1)  # an orange box
     cv2.line(rgb, (150, 15), (190, 58), (210, 30, 30), 16)  # a red marker lying behind it, to the left
     bottle = (rgb[:, :130] != 235).any(axis=2)
-    assert len(_split_by_colour(bottle, rgb[:, :130], 200)) == 1
+    assert len(_split_by_colour(bottle, rgb[:, :130], 200, gain=0.0)) == 1
     pair = (rgb[:, 130:] != 235).any(axis=2)
-    pieces = _split_by_colour(pair, rgb[:, 130:], 200)
+    pieces = _split_by_colour(pair, rgb[:, 130:], 200, gain=0.0)
     assert len(pieces) == 2 and min(p.sum() for p in pieces) > 300
 
 
