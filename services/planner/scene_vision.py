@@ -352,11 +352,11 @@ SPLIT_SEPARATION = 12.0  # chromaticity distance (×100) between two colour clus
 SPLIT_MIN_SHARE = 0.15  # each cluster's share of the region for a split
 SPLIT_COHERENCE = 0.7  # share of a cluster in its largest piece: below it the two colours are a pattern
 # Two objects that touch make a less convex region than each alone; two faces of one box lit by different
-# coloured spots (disco), or a two-tone object, split into pieces no more convex than the whole. Under a coloured
-# light's cast a colour split must raise the mean solidity by this much (grounding 0 to +5.4 points on the nine
-# sets of seeds 0-2, disco most); under a neutral light by nothing, as the faces of one object differ there in
-# lightness, not colour: a cup in front of a box, a jar behind a bottle (white table +0 / +1.1 / +1.7 points on
-# seeds 0-2, +0.6 on seed 7; docs/planner.md).
+# coloured spots (disco), or a two-tone object, split into pieces no more convex than the whole. Under a smooth
+# colour cast (`_light_cast`: a warm lamp) a colour split must raise the mean solidity by this much; elsewhere
+# (white light, the covers, the dark room, and the disco spots, whose colour has edges) only raise it, so that a
+# cup in front of a box or a jar behind a bottle are two (white table +0 / +1.1 / +1.7 points on seeds 0-2, +0.6
+# on seed 7, disco +2 to +3.5 points on three of four seeds; the gain everywhere cost the lamp; docs/planner.md).
 SPLIT_CONVEXITY_GAIN = 0.05
 NECK_WIDTH = 0.65  # of the body's widest row: a narrower colour piece standing on its top is its neck
 NECK_UPRIGHT = 1.3  # a neck's column span over its widest row: more is a piece lying across

@@ -531,9 +531,9 @@ def test_solidity_is_one_for_any_filled_convex_shape_and_less_for_a_concave_one(
 ])
 def test_under_a_neutral_light_two_touching_objects_of_two_colours_are_two(make_planner, seed, index, name,
                                                                           instruction):
-    """The colour split needs its pieces more convex than the whole only under a coloured light, whose spots
-    colour one box's faces apart; under white light one object's faces differ in lightness, not colour, and the
-    cup and the box it stands in front of were one "black box" (IoU 0.22 with the cup)."""
+    """The colour split needs its pieces clearly more convex than the whole only under a smooth colour cast (a
+    warm lamp's); under white light one object's faces differ in lightness, not colour, and the cup and the box
+    it stands in front of were one "black box" (IoU 0.22 with the cup)."""
     from services.planner.language import np_iou
 
     scene = generate("unseen-objects", index + 1, seed)[index]
