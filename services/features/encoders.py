@@ -11,6 +11,8 @@ loads the module. Backends:
 - `patch-descriptors-112` — the offline default: fixed, lighting-normalised gradient-orientation and
   chromaticity descriptors on a 7×7 grid of 16-px patches of a 112-px image (chosen by measurement,
   docs/controller.md). No weights, so it runs anywhere and its features can be cached.
+- `patch-descriptors-224` — the same descriptors on a 14×14 grid of the same 16-px patches of a 224-px image:
+  four times the tokens, for the object's place and size read at twice the resolution.
 - `conv-small-112` — a small randomly initialised convolutional patch encoder on the same grid, trained
   end-to-end with the controller (the paper's trainable "ViT-small" ablation, sized for this CPU).
 """
@@ -44,11 +46,13 @@ _DINOV2_WIDTHS = {"facebook/dinov2-small": 384, "facebook/dinov2-base": 768, "fa
 _DINOV2_PATCH = 14
 
 PATCH_DESCRIPTORS = "patch-descriptors-112"
+PATCH_DESCRIPTORS_FINE = "patch-descriptors-224"
 CONV_SMALL = "conv-small-112"
 _CPU_INPUT = 112  # measured: 224 px made the descriptors ~70 ms/image on this CPU, 112 px ~6× less
 # 7×7 = 49 patches of 16 px, like the paper's ViT-small ablation (49 patches): measured, a 14×14 grid made the
 # condition 4× longer and training ~2× slower on this CPU for the same DiT.
 _CPU_GRID = 7
+_FINE_INPUT, _FINE_GRID = 224, 14
 _CELLS = 2  # each patch is split into 2×2 cells, each with its own orientation and colour statistics
 _CELL_CHANNELS = 9  # 4 orientation moments, gradient energy, 2 chromaticities, brightness, contrast
 _DESCRIPTOR_DIM = _CELLS * _CELLS * _CELL_CHANNELS
@@ -78,7 +82,7 @@ class EncoderSpec:
 
 
 def known_encoders() -> list[str]:
-    return [PATCH_DESCRIPTORS, CONV_SMALL, *DINOV2_ALIASES, "dinov2:<directory or hub id>"]
+    return [PATCH_DESCRIPTORS, PATCH_DESCRIPTORS_FINE, CONV_SMALL, *DINOV2_ALIASES, "dinov2:<directory or hub id>"]
 
 
 def _dinov2_source(encoder_id: str) -> str:
@@ -106,6 +110,8 @@ def encoder_spec(encoder_id: str, input_size: int | None = None) -> EncoderSpec:
     """The spec of an encoder id; `input_size` overrides DINOv2's input side (a multiple of 14)."""
     if encoder_id == PATCH_DESCRIPTORS:
         return EncoderSpec(encoder_id, "patch-descriptors", "", _CPU_INPUT, _CPU_GRID, _DESCRIPTOR_DIM, False, "none")
+    if encoder_id == PATCH_DESCRIPTORS_FINE:
+        return EncoderSpec(encoder_id, "patch-descriptors", "", _FINE_INPUT, _FINE_GRID, _DESCRIPTOR_DIM, False, "none")
     if encoder_id == CONV_SMALL:
         return EncoderSpec(encoder_id, "conv-small", "", _CPU_INPUT, _CPU_GRID, _CONV_WIDTH, True, "imagenet")
     if encoder_id in DINOV2_ALIASES or encoder_id.startswith("dinov2:"):

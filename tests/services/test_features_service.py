@@ -11,7 +11,7 @@ from dexgrasp_client.errors import InvalidArgument, NotFound
 from services.common.process import RunningService
 from services.controller.policy import DiffusionPolicy, PolicyBatch
 from services.controller.presets import preset
-from services.features.encoders import PATCH_DESCRIPTORS, build_encoder, encoder_spec, to_pixels
+from services.features.encoders import PATCH_DESCRIPTORS, PATCH_DESCRIPTORS_FINE, build_encoder, encoder_spec, to_pixels
 from services.features.service import Settings, build, build_core
 
 TINY_DINO_INPUT = 56  # 4×4 patches of 14 px
@@ -64,14 +64,16 @@ def test_controller_runs_on_dinov2_features(tiny_dinov2):
     assert actions.shape == (1, 8, 13)
 
 
-def test_patch_descriptors_are_invariant_to_a_global_brightness_change():
-    encoder = build_encoder(PATCH_DESCRIPTORS)
+@pytest.mark.parametrize("encoder_id, tokens", [(PATCH_DESCRIPTORS, 49), (PATCH_DESCRIPTORS_FINE, 196)])
+def test_patch_descriptors_are_invariant_to_a_global_brightness_change(encoder_id, tokens):
+    encoder = build_encoder(encoder_id)
+    assert encoder.spec.patch_size == 16  # the finer grid reads the same patches of a larger image
     rng = np.random.default_rng(0)
-    image = rng.integers(40, 160, (1, 112, 112, 3)).astype(np.uint8)
+    image = rng.integers(40, 160, (1, 240, 320, 3)).astype(np.uint8)
     brighter = np.clip(image.astype(np.float32) * 1.4, 0, 255).astype(np.uint8)
-    other = rng.integers(40, 160, (1, 112, 112, 3)).astype(np.uint8)
+    other = rng.integers(40, 160, (1, 240, 320, 3)).astype(np.uint8)
     a, b, c = (encoder.encode(x).float() for x in (image, brighter, other))
-    assert a.shape == (1, 49, encoder.spec.token_dim)
+    assert a.shape == (1, tokens, encoder.spec.token_dim)
     assert (a - b).norm() < 0.25 * (a - c).norm()
 
 
