@@ -49,8 +49,9 @@ PATCH_DESCRIPTORS = "patch-descriptors-112"
 PATCH_DESCRIPTORS_FINE = "patch-descriptors-224"
 CONV_SMALL = "conv-small-112"
 _CPU_INPUT = 112  # measured: 224 px made the descriptors ~70 ms/image on this CPU, 112 px ~6× less
-# 7×7 = 49 patches of 16 px, like the paper's ViT-small ablation (49 patches): the 14×14 grid (`PATCH_DESCRIPTORS_FINE`)
-# makes the condition 4× longer, the descriptors 3× and training 4× slower on this CPU (docs/controller.md).
+# 7×7 = 49 patches of 16 px, like the paper's ViT-small ablation (49 patches): the 14×14 grid
+# (`PATCH_DESCRIPTORS_FINE`) makes the condition 4× longer, the descriptors 3× and training 4× slower on this CPU
+# (docs/controller.md).
 _CPU_GRID = 7
 _FINE_INPUT, _FINE_GRID = 224, 14
 _CELLS = 2  # each patch is split into 2×2 cells, each with its own orientation and colour statistics
