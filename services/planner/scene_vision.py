@@ -302,6 +302,7 @@ class SceneVision:
         cast = self._light_cast(table, region)
         balanced = np.clip(small.astype(np.float32) * gains * (1.0 if cast is None else _tint(cast, gains)), 0, 255)
         parts = []
+        gain = SPLIT_CONVEXITY_GAIN if cast is not None else 0.0
         x1, y1, x2, y2 = region_pixels(self.workspace, fg.shape[1], fg.shape[0])
         for i in range(1, count):
             area = stats[i, cv2.CC_STAT_AREA]
@@ -314,7 +315,6 @@ class SceneVision:
                 # or the robot's own hand (grounding 76.2 → 82.9 % on 30 unseen-object scenes). With one, both
                 # are background, and the rule only lost objects near the edge (84.0 → 82.3 %).
                 continue
-            gain = SPLIT_CONVEXITY_GAIN if cast is not None else 0.0
             for piece in _split_by_colour(labels == i, balanced, MIN_AREA_FRACTION * small_area, gain):
                 parts += _split_by_shape(piece, MIN_AREA_FRACTION * small_area)
         # The colour is read from what differs clearly from the table: a faint lid is the brightest part of its
@@ -475,7 +475,8 @@ def _patterned(colours: list[np.ndarray]) -> bool:
 def _split_by_colour(part: np.ndarray, rgb: np.ndarray, min_area: float, gain: float) -> list[np.ndarray]:
     """One region as one or more objects: objects that touch in the image but differ in colour are separated
     by their colour clusters (`_colour_clusters`); a pattern, whose colours interleave in many pieces, stays one
-    object; pieces too small to be an object go back to their largest neighbour."""
+    object; pieces too small to be an object go back to their largest neighbour. The pieces must be on average
+    more convex than the whole by more than `gain` (SPLIT_CONVEXITY_GAIN under a colour cast, else 0)."""
     if np.count_nonzero(part) < 2 * min_area:
         return [part]
     for k in (2, 3):
