@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import cv2
+from scipy import ndimage
 import numpy as np
 
 from .categories import CategoryModel, region_features
@@ -581,7 +582,12 @@ def _split_by_shape(part: np.ndarray, min_area: float) -> list[np.ndarray]:
         markers = (markers + 1).astype(np.int32)  # 1 is the outside, cores from 2
         markers[(region > 0) & (cores == 0)] = 0  # to be flooded
         cv2.watershed(relief, markers)
-        pieces = [p for p in ((markers == k) & part for k in range(2, count + 1)) if p.sum() >= min_area]
+        # The outside floods too, and the watershed's lines are nobody's: each such pixel of the region goes to
+        # the nearest piece, so that the pieces partition the region rather than an eroded part of it.
+        labels = np.where(markers >= 2, markers, 0)
+        _, (iy, ix) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+        labels = np.where(part, labels[iy, ix], 0)
+        pieces = [p for p in (labels == k for k in range(2, count + 1)) if p.sum() >= min_area]
         if len(pieces) < 2 or np.mean([_solidity(p) for p in pieces]) < _solidity(part):
             continue
         return pieces

@@ -239,6 +239,23 @@ def test_shape_split_separates_two_touching_objects_of_one_colour():
     assert abs(centres[0] - 60) < 6 and abs(centres[1] - 112) < 6
 
 
+def test_a_shape_split_gives_every_pixel_of_the_region_to_one_piece():
+    """The watershed's lines and the border pixels the outside floods belong to no piece: kept so, each split
+    object lost a pixel or two all round (a third of a small region) — its box too small to match the object,
+    its solidity that of an eroded outline."""
+    from services.planner.scene_vision import _split_by_shape
+
+    two = np.zeros((120, 200), dtype=np.uint8)
+    cv2.circle(two, (60, 60), 30, 1, -1)
+    cv2.circle(two, (112, 60), 28, 1, -1)
+    region = two.astype(bool)
+    pieces = _split_by_shape(region, 200)
+    assert len(pieces) == 2
+    assert np.array_equal(pieces[0] | pieces[1], region) and not (pieces[0] & pieces[1]).any()
+    boxes = sorted((int(xs.min()), int(xs.max())) for xs in (np.nonzero(p)[1] for p in pieces))
+    assert boxes[0][0] == 30 and boxes[1][1] == 140  # the outer sides are the circles' own
+
+
 def test_compound_names_count_as_their_head_noun(embedder):
     """A juice box is a box: "all boxes" asks for the juice-box category as much as the box category."""
     from services.planner.categories import CategoryModel
