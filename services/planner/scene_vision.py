@@ -563,6 +563,18 @@ def _solidity(mask: np.ndarray) -> float:
     return float(mask.sum()) / max(float(hull.sum()), 1.0)
 
 
+def _partition(region: np.ndarray, pieces: list[np.ndarray]) -> list[np.ndarray]:
+    """The pieces grown to partition the region: each pixel of it in no piece goes to the nearest one (else
+    each split object came back a pixel or two short all round: its box short of the object, its solidity an
+    eroded outline's)."""
+    labels = np.zeros(region.shape, np.int32)
+    for k, p in enumerate(pieces, start=1):
+        labels[p] = k
+    _, (iy, ix) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+    labels = np.where(region, labels[iy, ix], 0)
+    return [labels == k for k in range(1, len(pieces) + 1)]
+
+
 def _split_by_shape(part: np.ndarray, min_area: float) -> list[np.ndarray]:
     """One region as one or more objects by its outline: two objects of one colour that touch make a region
     with a waist. The distance transform's cores (deeper than a share of its deepest point, SHAPE_PEAKS in turn)
@@ -582,12 +594,10 @@ def _split_by_shape(part: np.ndarray, min_area: float) -> list[np.ndarray]:
         markers = (markers + 1).astype(np.int32)  # 1 is the outside, cores from 2
         markers[(region > 0) & (cores == 0)] = 0  # to be flooded
         cv2.watershed(relief, markers)
-        # The outside floods too, and the watershed's lines are nobody's: each such pixel of the region goes to
-        # the nearest piece, so that the pieces partition the region rather than an eroded part of it.
-        labels = np.where(markers >= 2, markers, 0)
-        _, (iy, ix) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
-        labels = np.where(part, labels[iy, ix], 0)
-        pieces = [p for p in (labels == k for k in range(2, count + 1)) if p.sum() >= min_area]
+        # The outside floods too, and the watershed's lines are nobody's: such pixels of the region go to the
+        # nearest piece.
+        pieces = [p for p in _partition(part, [(markers == k) & part for k in range(2, count + 1)])
+                  if p.sum() >= min_area]
         if len(pieces) < 2 or np.mean([_solidity(p) for p in pieces]) < _solidity(part):
             continue
         return pieces
