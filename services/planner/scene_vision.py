@@ -317,7 +317,7 @@ class SceneVision:
                 # are background, and the rule only lost objects near the edge (84.0 → 82.3 %).
                 continue
             for piece in _split_by_colour(labels == i, balanced, MIN_AREA_FRACTION * small_area, gain):
-                parts += _split_by_shape(piece, MIN_AREA_FRACTION * small_area)
+                parts += _split_by_shape(piece, MIN_AREA_FRACTION * small_area, balanced)
         # The colour is read from what differs clearly from the table: a faint lid is the brightest part of its
         # object, and the brightest pixels name the colour.
         parts, whole = _with_lids(parts, changed & ~fg) if changed is not None else (parts, parts)
@@ -552,6 +552,12 @@ PLACE_BOUNDS = (0.34, 0.66)
 # together (a cup against a bottle, two boxes side by side) have one core at half the depth and two deeper
 # down (grounding 0 to +1.7 points on the unseen backgrounds, 0 to +1.1 under the lightings, seeds 0-2).
 SHAPE_PEAKS = (0.5, 0.6, 0.7)
+# The watershed's relief: this share of the (white-balanced) image, the rest the outline's distance. Flooded on
+# the distance alone, the line between two objects of one colour fell where the outline narrows, not where one
+# stands in front of the other (a blue jar before a blue cup: pieces 0.70 solid against the pair's 0.87, so no
+# split); at 0.5, 24 instructions gained and 8 lost over the twelve grounding sets of seeds 0-2 and 7, at 1 (the
+# image alone) 26 and 9 (tuning seed 7: +4 net against +3; docs/planner.md).
+SHAPE_EDGE_WEIGHT = 0.5
 
 
 def _solidity(mask: np.ndarray) -> float:
@@ -575,17 +581,37 @@ def _partition(region: np.ndarray, pieces: list[np.ndarray]) -> list[np.ndarray]
     return [labels == k for k in range(1, len(pieces) + 1)]
 
 
-def _split_by_shape(part: np.ndarray, min_area: float) -> list[np.ndarray]:
+def _split_by_shape(part: np.ndarray, min_area: float, rgb: np.ndarray) -> list[np.ndarray]:
     """One region as one or more objects by its outline: two objects of one colour that touch make a region
     with a waist. The distance transform's cores (deeper than a share of its deepest point, SHAPE_PEAKS in turn)
-    seed a watershed; the first split stands that gives two or more object-sized pieces on average at least as
+    seed a watershed over the image's colour edges and the outline's distance; the first split stands that gives two or more object-sized pieces on average at least as
     convex as the whole (a bottle's neck or a cup's handle gives a small or a less convex piece and is kept
     whole)."""
     if part.sum() < 2 * min_area:
         return [part]
+    # Within the region's box and a margin of outside: the per-region work stays the size of the region.
+    ys, xs = np.nonzero(part)
+    window = (slice(max(ys.min() - 2, 0), ys.max() + 3), slice(max(xs.min() - 2, 0), xs.max() + 3))
+    pieces = _split_window(part[window], min_area, rgb[window])
+    if len(pieces) == 1:
+        return [part]
+    placed = []
+    for piece in pieces:
+        full = np.zeros_like(part)
+        full[window] = piece
+        placed.append(full)
+    return placed
+
+
+def _split_window(part: np.ndarray, min_area: float, rgb: np.ndarray) -> list[np.ndarray]:
+    """`_split_by_shape` on a window around the region."""
     region = part.astype(np.uint8)
     dist = cv2.distanceTransform(region, cv2.DIST_L2, 3)
-    relief = cv2.cvtColor((255 * (1 - dist / dist.max())).astype(np.uint8), cv2.COLOR_GRAY2BGR)
+    relief = (255 * (1 - dist / dist.max()))[..., None]
+    # OpenCV's watershed floods by the image's differences between neighbours: the colour's edges (the rim of a
+    # jar in front of a cup of its colour) draw the line where they are, the outline's distance where the colour
+    # is flat.
+    relief = np.clip(SHAPE_EDGE_WEIGHT * rgb + (1 - SHAPE_EDGE_WEIGHT) * relief, 0, 255).astype(np.uint8)
     for peak in SHAPE_PEAKS:
         cores = (dist >= peak * dist.max()).astype(np.uint8)
         count, markers = cv2.connectedComponents(cores)

@@ -230,10 +230,11 @@ def test_shape_split_separates_two_touching_objects_of_one_colour():
 
     one = np.zeros((120, 200), dtype=np.uint8)
     cv2.circle(one, (60, 60), 30, 1, -1)
-    assert len(_split_by_shape(one.astype(bool), 200)) == 1
+    flat = np.full((120, 200, 3), 128.0)
+    assert len(_split_by_shape(one.astype(bool), 200, flat)) == 1
     two = one.copy()
     cv2.circle(two, (112, 60), 28, 1, -1)  # touches the first one: one region with a waist
-    pieces = _split_by_shape(two.astype(bool), 200)
+    pieces = _split_by_shape(two.astype(bool), 200, flat)
     assert len(pieces) == 2
     centres = sorted(float(np.nonzero(p)[1].mean()) for p in pieces)
     assert abs(centres[0] - 60) < 6 and abs(centres[1] - 112) < 6
@@ -249,11 +250,25 @@ def test_a_shape_split_gives_every_pixel_of_the_region_to_one_piece():
     cv2.circle(two, (60, 60), 30, 1, -1)
     cv2.circle(two, (112, 60), 28, 1, -1)
     region = two.astype(bool)
-    pieces = _split_by_shape(region, 200)
+    pieces = _split_by_shape(region, 200, np.full((120, 200, 3), 128.0))
     assert len(pieces) == 2
     assert np.array_equal(pieces[0] | pieces[1], region) and not (pieces[0] & pieces[1]).any()
     boxes = sorted((int(xs.min()), int(xs.max())) for xs in (np.nonzero(p)[1] for p in pieces))
     assert boxes[0][0] == 30 and boxes[1][1] == 140  # the outer sides are the circles' own
+
+
+def test_two_objects_of_one_colour_are_split_where_one_stands_in_front_of_the_other(embedder):
+    """A blue jam jar in front of a blue paper cup: one region of one colour, its waist above the jar's rim. The
+    watershed flooded on the outline's distance alone drew the line at the waist (pieces less convex than the
+    pair, so no split: one detection with IoU 0.33 with the jar); over the image's colour edges it follows the rim."""
+    from services.planner.language import np_iou
+
+    scene = generate("unseen-objects", 8, 0)[7]
+    with Emulator(scene) as emu:
+        head, empty, truth = emu.render("head"), evaluation._empty_table(emu), evaluation._truth_boxes(emu)
+    seen = EmbeddedBackend(DEFAULT_WORKSPACE, background=empty, embedder=embedder).vision.objects(head)
+    for name in ("blue_jam_jar_02", "blue_paper_cup_02"):
+        assert max(np_iou(o.box, truth[name]) for o in seen) >= 0.8, name
 
 
 def test_compound_names_count_as_their_head_noun(embedder):
