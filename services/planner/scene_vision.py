@@ -555,8 +555,8 @@ SHAPE_PEAKS = (0.5, 0.6, 0.7)
 # The watershed's relief: this share of the (white-balanced) image, the rest the outline's distance. Flooded on
 # the distance alone, the line between two objects of one colour fell where the outline narrows, not where one
 # stands in front of the other (a blue jar before a blue cup: pieces 0.70 solid against the pair's 0.87, so no
-# split); at 0.5, 24 instructions gained and 8 lost over the twelve grounding sets of seeds 0-2 and 7, at 1 (the
-# image alone) 26 and 9 (tuning seed 7: +4 net against +3; docs/planner.md).
+# split); at 0.5, 24 instructions gained and 7 lost over the twelve grounding sets of seeds 0-2 and 7; the image
+# alone gained 26 and lost 9, and less on the tuning seed 7 (docs/planner.md).
 SHAPE_EDGE_WEIGHT = 0.5
 
 
@@ -584,9 +584,9 @@ def _partition(region: np.ndarray, pieces: list[np.ndarray]) -> list[np.ndarray]
 def _split_by_shape(part: np.ndarray, min_area: float, rgb: np.ndarray) -> list[np.ndarray]:
     """One region as one or more objects by its outline: two objects of one colour that touch make a region
     with a waist. The distance transform's cores (deeper than a share of its deepest point, SHAPE_PEAKS in turn)
-    seed a watershed over the image's colour edges and the outline's distance; the first split stands that gives two or more object-sized pieces on average at least as
-    convex as the whole (a bottle's neck or a cup's handle gives a small or a less convex piece and is kept
-    whole)."""
+    seed a watershed over the image's colour edges and the outline's distance; the first split stands that gives
+    two or more object-sized pieces on average at least as convex as the whole (a bottle's neck or a cup's
+    handle gives a small or a less convex piece and is kept whole)."""
     if part.sum() < 2 * min_area:
         return [part]
     # Within the region's box and a margin of outside: the per-region work stays the size of the region.
@@ -595,11 +595,9 @@ def _split_by_shape(part: np.ndarray, min_area: float, rgb: np.ndarray) -> list[
     pieces = _split_window(part[window], min_area, rgb[window])
     if len(pieces) == 1:
         return [part]
-    placed = []
-    for piece in pieces:
-        full = np.zeros_like(part)
+    placed = [np.zeros_like(part) for _ in pieces]
+    for full, piece in zip(placed, pieces):
         full[window] = piece
-        placed.append(full)
     return placed
 
 
