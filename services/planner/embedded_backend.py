@@ -109,9 +109,9 @@ class EmbeddedBackend:
         self._require_colour(request, objects, prompt)
         candidates = self._relevant(request, objects)
         note = ""
-        if not candidates:  # nothing fits the words: the closest object is still the best next grasp
-            candidates = [self.matcher.best(request, objects)]
-            note = " (no object fits exactly; taking the closest)"
+        if not candidates:  # nothing fits the words: the likeliest object is still the best next grasp
+            candidates = [self.matcher.likeliest(request, objects)]
+            note = " (no object fits exactly; taking the likeliest)"
         if request.every:
             candidates = surest(candidates, [self.matcher.confidence(request, o) for o in candidates])
         target = grasp_order(candidates)[0]

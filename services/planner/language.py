@@ -214,6 +214,13 @@ class Matcher:
     def best(self, request: Request, objects: list[SeenObject]) -> SeenObject:
         return max(objects, key=lambda o: self.score(request, o))
 
+    def likeliest(self, request: Request, objects: list[SeenObject]) -> SeenObject:
+        """The object most likely to be one an "all ..." request asks for, when none `fits`; ties (none likely
+        at all) go to the `best` match. By likelihood rather than by `score`'s closeness of words: a sure box is
+        as close to "food" as its tea-box member, but only a third of the seen boxes are food. Proposals over
+        seeds 0, 1, 2 and 7 gained 24 and lost 15 (docs/planner.md)."""
+        return max(objects, key=lambda o: (self.confidence(request, o), self.score(request, o)))
+
 
 def _names_and_heads(words: str) -> set[str]:
     """A category's describing words with the head noun of each compound: a juice box is a box, a pudding cup

@@ -311,6 +311,25 @@ def test_a_noun_names_the_share_of_a_category_its_seen_members_are(embedder):
     assert matcher.shares("boxes")["box"] == 1.0
 
 
+def test_when_nothing_fits_all_food_the_object_likeliest_to_be_food_goes_first(embedder):
+    """A sure box is as close to "food" in words as its tea-box member, but a third likely to be food; a round
+    object a third likely a fruit is a little likelier: it goes first though neither fits."""
+    from services.planner.categories import CategoryModel
+    from services.planner.language import Matcher
+
+    model = CategoryModel.load()
+    matcher = Matcher(embedder, dict(model.words), dict(model.members))
+    request = parse_request("Grasp all food")
+    box, round_one = _seen(0.5), _seen(0.5)
+    box.category_probs, round_one.category_probs = {"box": 1.0}, {"fruit": 0.35, "ball": 0.65}
+    assert not matcher.fits(request, box) and not matcher.fits(request, round_one)
+    assert matcher.best(request, [box, round_one]) is box  # by the words alone
+    assert matcher.likeliest(request, [box, round_one]) is round_one
+    nothing_likely = _seen(0.5), _seen(0.5)
+    nothing_likely[0].category_probs, nothing_likely[1].category_probs = {"ball": 1.0}, {"cup": 1.0}
+    assert matcher.likeliest(request, list(nothing_likely)) is matcher.best(request, list(nothing_likely))
+
+
 def test_a_place_word_holds_over_its_whole_third():
     from services.planner.language import Matcher
 
