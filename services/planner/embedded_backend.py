@@ -58,15 +58,21 @@ class EmbeddedBackend:
             return [o for o in objects if self.matcher.fits(request, o)]
         return [self.matcher.best(request, objects)] if objects else []
 
-    def _instruction(self, obj: SeenObject, objects: list[SeenObject], noun: str = "") -> str:
+    def _instruction(self, obj: SeenObject, objects: list[SeenObject], request: Request | None = None) -> str:
         """The plainest instruction that grounds back to the object among those seen: colour, shape and side,
-        then with its depth, then with its size too (two red cans on the right need "front"/"back"). With the
-        prompt's own `noun` (a one-object prompt) the same phrases name the object by it first: "grasp the red
-        cup" proposes "the red cup in the middle", not "the red box" its outline reads as."""
+        then with its depth, then with its size too (two red cans on the right need "front"/"back"). For a
+        one-object `request` the same phrases name the object by the prompt's own words first: "grasp the red
+        cup" proposes "the red cup in the middle", not "the red box" its outline reads as, and "grasp the yellow
+        bottle" keeps "yellow" for a yellow-and-blue checkered bottle whose colours average to brown — the
+        instruction is grounded again after a failed grasp has moved the object, and a brown bottle is then
+        another object's name."""
         where = {"right": "on the right", "left": "on the left", "center": "in the middle"}[obj.horizontal]
         depth = {"front": " at the front", "back": " at the back", "middle": ""}[obj.depth]
-        options = [f"Grasp the {size}{obj.colour} {word} {where}{d} of the table."
-                   for word in ([noun] if noun else []) + [SHAPE_WORD[obj.shape]]
+        own = request is not None and not request.every
+        colours = ([" and ".join(sorted(request.colours))] if own and request.colours else []) + [obj.colour]
+        nouns = ([request.noun] if own and request.noun else []) + [SHAPE_WORD[obj.shape]]
+        options = [f"Grasp the {size}{colour} {word} {where}{d} of the table."
+                   for colour in dict.fromkeys(colours) for word in nouns
                    for size, d in (("", ""), ("", depth), (f"{obj.size} ", depth))]
         for text in options:
             if self.matcher.best(parse_request(text), objects) is obj:
@@ -115,7 +121,7 @@ class EmbeddedBackend:
         if request.every:
             candidates = surest(candidates, [self.matcher.confidence(request, o) for o in candidates])
         target = grasp_order(candidates)[0]
-        instruction = self._instruction(target, objects, "" if request.every else request.noun)
+        instruction = self._instruction(target, objects, request)
         raw = (f"request: {request.describe()}; seen: {self._inventory(objects)}; "
                f"fitting: {len(candidates)}{note}; chosen: {target.phrase()}")
         return Answer(instruction, raw)

@@ -674,6 +674,21 @@ def test_a_one_object_prompt_is_proposed_by_its_own_noun_and_grounds_back_to_it(
     assert " cups " not in planner.propose("grasp all cups", head, head).instruction
 
 
+def test_a_one_object_prompt_keeps_its_own_colour_where_the_planner_names_the_object_otherwise(make_planner):
+    """A yellow-and-blue checkered bottle averages to brown; the instruction keeps the prompt's "yellow", so that
+    grounding it again after a failed grasp moved the bottle does not look for a brown object."""
+    scene = generate("unseen-objects", 20, 0)[19]
+    with Emulator(scene) as emu:
+        head = emu.render("head")
+        empty = evaluation._empty_table(emu)
+        truth = evaluation._truth_boxes(emu)
+    planner = make_planner(empty)
+    assert planner.ground("Grasp the brown tall object.", head).label == "brown tall bottle-like object"
+    instruction = planner.propose("grasp the yellow bottle", head, head).instruction
+    assert instruction.startswith("Grasp the yellow bottle "), instruction
+    assert evaluation._matched(planner.ground(instruction, head).box, truth)[0] == "yellow_water_bottle_01"
+
+
 def test_a_workcell_pictured_cleared_gives_the_planner_its_empty_table(make_planner):
     """The stack sets up an emulated workcell as a person sets up a real one: the table cleared, pictured and
     handed to the planner (`set_background`), the objects placed after. The cleared scene's picture is the
