@@ -4,7 +4,8 @@
       │ not done
     propose instruction ─► ground box ─► segment + start tracking
       ─► controller chunks, first k actions each, the tracker stepped on every control step
-      ─► once the hand has closed and had time to lift: verify ─► yes: place
+      ─► once the hand has closed and had time to lift: verify (by the hand's joints once they have stopped,
+         by the planner's wrist view before) ─► yes: place
          │ no: control goes on (verified again after each closing) until the attempt's step limit,
          then reset and ground again
 
@@ -34,6 +35,9 @@ from dexgrasp_client.robot import RobotAPI
 from dexgrasp_client.types import Observation
 
 T = TypeVar("T")
+# Of a hand joint's range per control step, on average: below it the fingers have stopped (the emulated hand's
+# fingers close at up to 0.13 when nothing is in their way).
+HAND_STALLED = 0.01
 
 
 @dataclass(frozen=True)
@@ -44,6 +48,16 @@ class LoopSettings:
     grasp_closure: float = 0.8
     # Control steps from closing to the verification: the demonstrations lift for ~19 steps after closing.
     lift_steps: int = 20
+    # The hand's own joints decide the verification once they have stopped moving: held when they stopped on
+    # average at least this far (of their range) short of the commanded ones — something in the hand stopped the
+    # fingers — and not held otherwise. The wrist view (the planner) decides while they still move, and always
+    # at 0 — for a hand whose measured joints only echo their commands. Expert grasps lifted, then the same hand
+    # closed again on nothing in the air (`python benchmarks/verification_sources.py`): 0.087-0.40 against
+    # 0-0.021 short over the single-unseen, train, unseen-cover and unseen-light scenes of seed 0; the shipped
+    # controller's hand closed on nothing stops 0.02-0.03 short. The wrist view alone is right in 53 % of those
+    # cases under the unseen lights (a held object in shadow shows no hue; an object fallen below the camera
+    # reads as held), 82 % on the covers, 93-100 % on the white table (docs/planner.md).
+    held_shortfall: float = 0.05
     robot_masks: bool = True  # tell the tracker where the robot's own arm and hand are seen
     execute_steps: int = 0  # actions executed per chunk; 0: the controller's own receding horizon
     retries: int = 3  # tries after the first for calls without effect on the world, on UNAVAILABLE
@@ -205,6 +219,14 @@ class GraspLoop:
     def _closure(self, action: np.ndarray) -> float:
         return float(np.mean((action[self._hand] - self._lower) / self._range))
 
+    def _shortfall(self, action: np.ndarray, before: np.ndarray, after: np.ndarray) -> float | None:
+        """How far the hand's measured joints stopped short of the commanded ones, on average, as a share of their
+        ranges; None while they still move (a closing hand lags its commands at first)."""
+        hand = np.asarray(after)[self._hand]
+        if np.mean(np.abs(hand - np.asarray(before)[self._hand]) / self._range) > HAND_STALLED:
+            return None
+        return float(np.mean((action[self._hand] - hand) / self._range))
+
     def _attempt(self, lease_id: str, instruction: str, obs: Observation, session: str,
                  mask: np.ndarray) -> tuple[bool, str, int]:
         """Closed-loop control until verification or the step limit: (grasped, reason, control steps)."""
@@ -223,14 +245,21 @@ class GraspLoop:
             action = np.asarray(queue.pop(0), dtype=np.float64)
             self.s.robot.execute_chunk(lease_id, action[None])
             closed_for = closed_for + 1 if self._closure(action) >= self.settings.grasp_closure else 0
-            obs = self._observe()
+            before, obs = obs.state, self._observe()
             if closed_for and closed_for % self.settings.lift_steps == 0:
                 verdict = self._retried("planner.verify", self.s.planner.verify, instruction, obs.head, obs.wrist)
-                verdicts.append(verdict.reasoning or ("held" if verdict.success else "not held"))
-                self._emit("verification", "grasp verified" if verdict.success else "grasp not verified",
-                           grasped=verdict.success, reasoning=verdict.reasoning, raw_text=verdict.trace.raw_text,
-                           step=step)
-                if verdict.success:
+                held, reasoning = verdict.success, verdict.reasoning or ("held" if verdict.success else "not held")
+                short = self._shortfall(action, before, obs.state) if self.settings.held_shortfall > 0 else None
+                if short is not None:
+                    held = short >= self.settings.held_shortfall
+                    reasoning = (f"the fingers stopped {short:.2f} of their range short of their targets: "
+                                 f"{'something is' if held else 'nothing is'} in the hand (the wrist view: "
+                                 f"{reasoning})")
+                verdicts.append(reasoning)
+                self._emit("verification", "grasp verified" if held else "grasp not verified", grasped=held,
+                           reasoning=reasoning, raw_text=verdict.trace.raw_text, step=step,
+                           planner_verdict=verdict.success)
+                if held:
                     return True, verdicts[-1], step
                 # Not held: the controller may reopen and try again within the attempt, as in the evaluation
                 # (an attempt is its step limit); verified again after each closing, or lift_steps later.

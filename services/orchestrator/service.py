@@ -30,7 +30,8 @@ def _dependency(name: str, settings: Settings):
 def build_core(settings: Settings) -> Orchestrator:
     services = Services(**{name: _dependency(name, settings) for name in DEPENDENCIES})
     loop = LoopSettings(max_steps_per_attempt=settings.max_steps_per_attempt, grasp_closure=settings.grasp_closure,
-                        lift_steps=settings.lift_steps, robot_masks=settings.robot_masks,
+                        lift_steps=settings.lift_steps, held_shortfall=settings.held_shortfall,
+                        robot_masks=settings.robot_masks,
                         execute_steps=settings.execute_steps, retries=settings.retries,
                         retry_backoff_s=settings.retry_backoff_s, seed=settings.seed)
     return Orchestrator(services, open_store(settings.store), loop,

@@ -8,6 +8,8 @@ from pydantic import Field, SecretStr, field_validator
 
 from services.common.settings import ServiceSettings
 
+from .loop import LoopSettings
+
 DEPENDENCIES = ("robot", "planner", "perception", "controller")
 
 
@@ -32,6 +34,7 @@ class OrchestratorSettings(ServiceSettings):
     max_steps_per_attempt: int = Field(200, ge=1)
     grasp_closure: float = Field(0.8, gt=0, le=1)
     lift_steps: int = Field(20, ge=1)
+    held_shortfall: float = Field(LoopSettings.held_shortfall, ge=0, le=1)
     robot_masks: bool = True
     execute_steps: int = Field(0, ge=0)
     retries: int = Field(3, ge=0)

@@ -3,6 +3,7 @@ real emulated robot (lockstep), so each decision the loop makes is forced and ch
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 import socket
@@ -27,7 +28,10 @@ from services.registry import resolve
 from orchestrator_fakes import BOX, BoxPerception, ClosingController, ScriptedPlanner  # tests/services is on sys.path
 
 ROBOT_SIZE = dict(head_width=64, head_height=48, wrist_width=64, wrist_height=48)
-FAST = LoopSettings(max_steps_per_attempt=40, lift_steps=3, retry_backoff_s=0.01)
+# The scripted planner's verdicts decide (the emulated hand closes on nothing): the hand's own joints are left
+# out here and tested with FEEL.
+FAST = LoopSettings(max_steps_per_attempt=40, lift_steps=3, retry_backoff_s=0.01, held_shortfall=0.0)
+FEEL = dataclasses.replace(FAST, held_shortfall=LoopSettings.held_shortfall, lift_steps=LoopSettings.lift_steps)
 
 
 @pytest.fixture(scope="module")
@@ -87,6 +91,55 @@ def test_an_unverified_grasp_is_verified_again_while_the_hand_stays_closed(robot
     assert task.status == TaskStatus.SUCCEEDED and task.attempts == 1
     checks = [e.payload["step"] for e in events if e.kind == "verification"]
     assert len(checks) == 2 and checks[1] - checks[0] == FAST.lift_steps
+
+
+class _FingersStopped:
+    """The emulated robot, but its hand joints are measured no further than 60 % closed: as if an object the
+    fingers hold stopped them."""
+
+    def __init__(self, robot) -> None:
+        self._robot = robot
+        joints = robot.describe().joints
+        self._hand = np.array([j.group == "hand" for j in joints])
+        lower, upper = (np.array([getattr(j, side) for j in joints]) for side in ("lower", "upper"))
+        self._limit = lower + 0.6 * (upper - lower)
+
+    def observe(self, **kwargs):
+        obs = self._robot.observe(**kwargs)
+        obs.state = np.where(self._hand, np.minimum(obs.state, self._limit), obs.state)
+        return obs
+
+    def __getattr__(self, name):
+        return getattr(self._robot, name)
+
+
+def test_fingers_stopped_short_of_their_targets_verify_a_grasp_the_wrist_view_misses(robot):
+    """Under a dim or coloured light a held object shows no hue to the wrist camera; the hand's own joints still
+    tell that something stopped the fingers."""
+    orch = _orchestrator(_FingersStopped(robot), ScriptedPlanner(verdicts=[], vanish_at=2), loop=FEEL)
+    try:
+        task, events = _run(orch)
+    finally:
+        orch.close()
+    assert task.status == TaskStatus.SUCCEEDED and (task.grasps_succeeded, task.attempts) == (1, 1)
+    assert "place" in [e.kind for e in events]
+    check = next(e for e in events if e.kind == "verification")
+    assert check.payload["grasped"] and not check.payload["planner_verdict"]
+    assert "the fingers stopped" in check.payload["reasoning"]
+
+
+def test_fingers_closed_fully_are_an_empty_hand_whatever_the_wrist_view_says(robot):
+    """An object fallen just below the wrist camera reads as held; the emulated hand closed on nothing."""
+    orch = _orchestrator(robot, ScriptedPlanner(verdicts=[True] * 50), loop=FEEL)
+    try:
+        task, events = _run(orch, max_attempts_per_grasp=1, max_grasps=1)
+    finally:
+        orch.close()
+    checks = [e.payload for e in events if e.kind == "verification"]
+    assert task.status == TaskStatus.FAILED and "place" not in [e.kind for e in events]
+    assert checks and all(c["planner_verdict"] for c in checks)
+    # lift_steps after closing the fingers have stopped: the hand decides.
+    assert not any(c["grasped"] for c in checks) and "nothing is in the hand" in checks[-1]["reasoning"]
 
 
 def test_an_attempt_never_verified_ends_at_its_step_limit_then_the_robot_resets_and_grounds_again(robot):
