@@ -5,7 +5,7 @@ the hand's own joints (the orchestrator's `held_shortfall`, which decides once t
 
 For each scene the scripted expert grasps its target and lifts it; then the hand opens (the object falls) and
 closes again on nothing, in the air. In both states it prints how far the measured hand joints stopped short of
-the commanded ones (`GraspLoop._shortfall`, a share of their ranges) and whether the embedded planner's
+the commanded ones (`services.orchestrator.loop.hand_shortfall`, a share of their ranges) and whether the embedded planner's
 `verify` says held. Prints the shortfall's range for each state and each source's accuracy.
 """
 
@@ -18,7 +18,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
-from services.orchestrator.loop import LoopSettings  # noqa: E402
+from services.orchestrator.loop import LoopSettings, hand_shortfall  # noqa: E402
 from services.planner.core import Planner  # noqa: E402
 from services.planner.embedded_backend import EmbeddedBackend  # noqa: E402
 from services.planner.workspace import DEFAULT_WORKSPACE  # noqa: E402
@@ -32,8 +32,7 @@ SETTLE_STEPS = 20  # control steps for the hand to close again on nothing
 
 def shortfall(emu: Emulator) -> float:
     hand = ROBOT.hand_slice
-    span = (ROBOT.upper - ROBOT.lower)[hand]
-    return float(np.mean((emu.last_action()[hand] - emu.state()[hand]) / span))
+    return hand_shortfall(emu.last_action()[hand], emu.state()[hand], (ROBOT.upper - ROBOT.lower)[hand])
 
 
 def main() -> None:

@@ -40,6 +40,12 @@ T = TypeVar("T")
 HAND_STALLED = 0.01
 
 
+def hand_shortfall(commanded: np.ndarray, measured: np.ndarray, span: np.ndarray) -> float:
+    """How far the measured hand joints are short of the commanded ones, on average, as a share of their `span`s
+    (the same three over the hand's joints only)."""
+    return float(np.mean((np.asarray(commanded) - np.asarray(measured)) / span))
+
+
 @dataclass(frozen=True)
 class LoopSettings:
     max_steps_per_attempt: int = 200  # control steps (10 s at 20 Hz; the demonstrations grasp in ~4 s)
@@ -225,7 +231,7 @@ class GraspLoop:
         hand = np.asarray(after)[self._hand]
         if np.mean(np.abs(hand - np.asarray(before)[self._hand]) / self._range) > HAND_STALLED:
             return None
-        return float(np.mean((action[self._hand] - hand) / self._range))
+        return hand_shortfall(action[self._hand], hand, self._range)
 
     def _attempt(self, lease_id: str, instruction: str, obs: Observation, session: str,
                  mask: np.ndarray) -> tuple[bool, str, int]:
