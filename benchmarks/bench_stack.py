@@ -4,10 +4,11 @@ Each scene of a split is loaded into an emulated robot (lockstep) — first clea
 planner its picture of the empty table, as at a real workcell's set-up (`--no-background`: no picture) — and the prompt "grasp the <colour> <category>"
 of its target goes to the orchestrator, which drives the embedded planner, the classical perception and the
 shipped controller (all in-process, as `local` dependencies). After the task, the emulator's ground truth says
-whether the target really was carried away (moved ≥ 15 cm), so the orchestrator's own verdict — the planner's
-verification and completion check — is scored against it. `carried_at[k]`: the target carried with a verified
-grasp within k attempts (the system's success@k); `carried_rate` also counts a target moved that far without one
-(pushed off, or grasped but not verified and dropped on the reset). Prints the figures and writes per-task rows.
+whether the target really was carried away, so the orchestrator's own verdict — the planner's
+verification and completion check — is scored against it. Carried means placed: at rest by the drop zone or off the
+table's edge beside it (`sim_robot.expert.placed`), not merely moved — a knocked bottle can roll 15 cm and stay
+within reach. `carried_at[k]`: the target carried with a verified grasp within k attempts (the system's
+success@k); `carried_rate` also counts a target carried there without one. Prints the figures and writes per-task rows.
 
     MUJOCO_GL=egl python benchmarks/bench_stack.py --split single-unseen --episodes 20 --out stack.json
 """
@@ -20,7 +21,7 @@ import time
 
 import numpy as np
 
-from services.cli.demo import REMOVED_M, default_prompt
+from services.cli.demo import default_prompt
 from services.cli.sim_commands import load_set_up
 
 
@@ -41,6 +42,7 @@ def main() -> None:
     from services.orchestrator.loop import LoopSettings, Services
     from services.orchestrator.store import MemoryTaskStore
     from services.registry import resolve
+    from sim_robot.expert import placed
     from sim_robot.recorder import parse_resolution
     from sim_robot.splits import generate
 
@@ -63,15 +65,15 @@ def main() -> None:
             task = orchestrator.submit(default_prompt(scene))
             events = list(orchestrator.events(task.task_id))
             task = orchestrator.get(task.task_id)
-            moved_m = {o.name: float(np.linalg.norm(o.position - before[o.name]))
-                       for o in robot.ground_truth().objects}
-            moved = moved_m[scene.target]
+            after = robot.ground_truth().objects
+            carried = {o.name for o in after if placed(o.position, o.left_table)}
+            moved = next(float(np.linalg.norm(o.position - before[o.name])) for o in after if o.name == scene.target)
             attempts = [e for e in events if e.kind == "attempt"]
             rows.append({"scene": scene.id, "target": scene.target, "prompt": task.prompt,
                          "status": task.status.name.lower(), "error": task.error, "attempts": task.attempts,
                          "verified_at": next((a.payload["attempt"] for a in attempts if a.payload["grasped"]), None),
-                         "target_moved_m": round(moved, 3), "carried": moved >= REMOVED_M,
-                         "others_carried": sorted(n for n, m in moved_m.items() if m >= REMOVED_M and n != scene.target),
+                         "target_moved_m": round(moved, 3), "carried": scene.target in carried,
+                         "others_carried": sorted(carried - {scene.target}),
                          "events": [f"{e.kind}: {e.message}" + (f" ({e.payload['reasoning']})"
                                                                  if e.payload.get("reasoning") else "")
                                     for e in events],

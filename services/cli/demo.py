@@ -5,9 +5,9 @@ checkpoint) and orchestrator start as services on loopback, as `dexgrasp up` sta
 workcell as a person would: the scene's table cleared and pictured for the planner (the orchestrator's
 `POST /v1/background`), then an unseen-objects clutter scene placed on it. It POSTs a prompt to the orchestrator's HTTP API and prints the
 task's events as they stream back (Server-Sent Events), while it records the head camera. Afterwards it reads
-the emulator's ground truth, so the summary says whether the target really was carried away from where it
-stood — the check the planner's own verification cannot make. The output directory gets `head.mp4`, `events.jsonl` and
-`summary.json`; the exit code is 0 when the task succeeded and the target was carried away.
+the emulator's ground truth, so the summary says whether the target really was carried to the drop zone — the
+check the planner's own verification cannot make. The output directory gets `head.mp4`, `events.jsonl` and
+`summary.json`; the exit code is 0 when the task succeeded and the target was placed.
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 
-REMOVED_M = 0.15  # a target carried away ends this far from where it stood; a push moves it a few cm
 FRAME_PERIOD_S = 0.2  # the video's sampling of the head camera (wall clock)
 
 
@@ -51,6 +50,7 @@ def run_demo(args: argparse.Namespace) -> int:
     import httpx
 
     from dexgrasp_client.robot import RobotClient
+    from sim_robot.expert import placed
     from sim_robot.splits import generate
 
     from .sim_commands import load_set_up
@@ -99,14 +99,16 @@ def run_demo(args: argparse.Namespace) -> int:
         recorder.join()
         truth = robot.ground_truth().object(scene.target)
         moved = float(np.linalg.norm(truth.position - start))
+        removed = placed(truth.position, truth.left_table)
         _write_video(frames, out / "head.mp4", fps=1.0 / FRAME_PERIOD_S)
         summary = {"scene": loaded.scene_id, "split": args.split, "prompt": prompt, "target": scene.target,
                    "task": task, "target_start": start.tolist(), "target_end": truth.position.tolist(),
-                   "target_moved_m": round(moved, 3), "target_removed": moved >= REMOVED_M, "wall_time_s": round(time.monotonic() - t0, 1)}
+                   "target_moved_m": round(moved, 3), "target_removed": removed,
+                   "wall_time_s": round(time.monotonic() - t0, 1)}
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
         print(f"task {task['status']} after {task['attempts']} attempt(s); the emulator's ground truth: the target "
               f"moved {moved:.2f} m. Wrote {out}/head.mp4, events.jsonl, summary.json")
-        return 0 if task["status"] == "succeeded" and moved >= REMOVED_M else 1
+        return 0 if task["status"] == "succeeded" and removed else 1
     finally:
         stop.set()
         robot.close()
