@@ -5,9 +5,9 @@ planner its picture of the empty table, as at a real workcell's set-up (`--no-ba
 of its target goes to the orchestrator, which drives the embedded planner, the classical perception and the
 shipped controller (all in-process, as `local` dependencies). After the task, the emulator's ground truth says
 whether the target really was carried away, so the orchestrator's own verdict — the planner's
-verification and completion check — is scored against it. Carried means placed: at rest by the drop zone or off the
-table's edge beside it (`sim_robot.expert.placed`), not merely moved — a knocked bottle can roll 15 cm and stay
-within reach. `carried_at[k]`: the target carried with a verified grasp within k attempts (the system's
+verification and completion check — is scored against it. Carried means gone from the workspace: more than 10 cm
+beyond it or off the table (`sim_robot.scene.carried_off`), where placing an object leaves it — not merely moved: a
+knocked bottle can roll 15 cm and stay within reach. `carried_at[k]`: the target carried with a verified grasp within k attempts (the system's
 success@k); `carried_rate` also counts a target carried there without one. Prints the figures and writes per-task rows.
 
     MUJOCO_GL=egl python benchmarks/bench_stack.py --split single-unseen --episodes 20 --out stack.json
@@ -42,7 +42,7 @@ def main() -> None:
     from services.orchestrator.loop import LoopSettings, Services
     from services.orchestrator.store import MemoryTaskStore
     from services.registry import resolve
-    from sim_robot.expert import placed
+    from sim_robot.scene import carried_off
     from sim_robot.recorder import parse_resolution
     from sim_robot.splits import generate
 
@@ -66,7 +66,7 @@ def main() -> None:
             events = list(orchestrator.events(task.task_id))
             task = orchestrator.get(task.task_id)
             after = robot.ground_truth().objects
-            carried = {o.name for o in after if placed(o.position, o.left_table)}
+            carried = {o.name for o in after if carried_off(o.position, o.left_table)}
             moved = next(float(np.linalg.norm(o.position - before[o.name])) for o in after if o.name == scene.target)
             attempts = [e for e in events if e.kind == "attempt"]
             rows.append({"scene": scene.id, "target": scene.target, "prompt": task.prompt,
@@ -74,6 +74,8 @@ def main() -> None:
                          "verified_at": next((a.payload["attempt"] for a in attempts if a.payload["grasped"]), None),
                          "target_moved_m": round(moved, 3), "carried": scene.target in carried,
                          "others_carried": sorted(carried - {scene.target}),
+                         "target_rest": [round(float(v), 3) for v in next(o.position for o in after
+                                                                          if o.name == scene.target)],
                          "events": [f"{e.kind}: {e.message}" + (f" ({e.payload['reasoning']})"
                                                                  if e.payload.get("reasoning") else "")
                                     for e in events],

@@ -583,14 +583,6 @@ def run_episode(
 # would be: a dropped object rolls a little, and from (0.3, -0.45) an orange bottle rolled back into the workspace,
 # where the completion check rightly saw it still on the table ("grasp the orange bottle" never done).
 DROP_ZONE = np.array([0.2, -0.65, 0.25])
-# [m] Where a placed object comes to rest: it falls 25 cm and may roll; the workspace's nearest corner is 0.43 m away.
-DROP_RADIUS = 0.25
-
-
-def placed(position: np.ndarray, left_table: bool) -> bool:
-    """Whether an object rests where placing leaves it: near the drop zone, or off the table's edge beside it. A
-    knocked or dropped object can move 15 cm and more and still stand within reach."""
-    return left_table or float(np.linalg.norm(np.asarray(position)[:2] - DROP_ZONE[:2])) <= DROP_RADIUS
 
 
 def plan_place(emulator: Emulator, steps_move: int = 30, steps_open: int = 8, steps_home: int = 30) -> np.ndarray:

@@ -15,7 +15,7 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal, Sequence, Union
 
 import yaml
 from pydantic import (
@@ -40,6 +40,18 @@ TABLE_Y: tuple[float, float] = (-0.7, 0.7)
 TABLE_Z = 0.0  # table top surface height [m]
 WORKSPACE_X: tuple[float, float] = (0.35, 0.65)  # where object centres go, reachable by the arm [m]
 WORKSPACE_Y: tuple[float, float] = (-0.25, 0.25)
+# [m] How far beyond the workspace an object has gone once it was carried away: the drop zone is 0.4 m beyond it
+# (objects placed there roll, some are dropped on the way); a knocked one moves from a few to 15 cm.
+CARRIED_MARGIN = 0.10
+
+
+def carried_off(position: Sequence[float], left_table: bool) -> bool:
+    """Whether an object has left the workspace for good: off the table, or more than CARRIED_MARGIN beyond the
+    workspace — where placing it leaves it, not where a push does (a knocked bottle rolls 15 cm within reach)."""
+    x, y = float(position[0]), float(position[1])
+    outside = max(WORKSPACE_X[0] - x, x - WORKSPACE_X[1], WORKSPACE_Y[0] - y, y - WORKSPACE_Y[1])
+    return left_table or outside > CARRIED_MARGIN
+
 
 # Colour names the planner's language understands (the words of "grasp the red bottle").
 PALETTE: dict[str, tuple[float, float, float, float]] = {

@@ -5,9 +5,9 @@ checkpoint) and orchestrator start as services on loopback, as `dexgrasp up` sta
 workcell as a person would: the scene's table cleared and pictured for the planner (the orchestrator's
 `POST /v1/background`), then an unseen-objects clutter scene placed on it. It POSTs a prompt to the orchestrator's HTTP API and prints the
 task's events as they stream back (Server-Sent Events), while it records the head camera. Afterwards it reads
-the emulator's ground truth, so the summary says whether the target really was carried to the drop zone — the
+the emulator's ground truth, so the summary says whether the target really was carried out of the workspace — the
 check the planner's own verification cannot make. The output directory gets `head.mp4`, `events.jsonl` and
-`summary.json`; the exit code is 0 when the task succeeded and the target was placed.
+`summary.json`; the exit code is 0 when the task succeeded and the target was carried out of the workspace.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def run_demo(args: argparse.Namespace) -> int:
     import httpx
 
     from dexgrasp_client.robot import RobotClient
-    from sim_robot.expert import placed
+    from sim_robot.scene import carried_off
     from sim_robot.splits import generate
 
     from .sim_commands import load_set_up
@@ -99,7 +99,7 @@ def run_demo(args: argparse.Namespace) -> int:
         recorder.join()
         truth = robot.ground_truth().object(scene.target)
         moved = float(np.linalg.norm(truth.position - start))
-        removed = placed(truth.position, truth.left_table)
+        removed = carried_off(truth.position, truth.left_table)
         _write_video(frames, out / "head.mp4", fps=1.0 / FRAME_PERIOD_S)
         summary = {"scene": loaded.scene_id, "split": args.split, "prompt": prompt, "target": scene.target,
                    "task": task, "target_start": start.tolist(), "target_end": truth.position.tolist(),

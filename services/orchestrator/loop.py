@@ -5,7 +5,8 @@
     propose instruction ─► ground box ─► segment + start tracking
       ─► controller chunks, first k actions each, the tracker stepped on every control step
       ─► once the hand has closed and had time to lift: verify (by the hand's joints once they have stopped,
-         by the planner's wrist view before) ─► yes: place
+         by the planner's wrist view before) ─► yes: place ─► the target still on the table: another object
+         was carried, a failed attempt
          │ no: control goes on (verified again after each closing) until the attempt's step limit,
          then reset and ground again
 
@@ -205,11 +206,20 @@ class GraspLoop:
                     self.s.perception.stop(track.session_id)
                 except Exception:  # sessions expire on their own when idle
                     pass
-            self._emit("attempt", f"attempt {attempt}: {'grasped' if grasped else 'failed'} ({reason})",
-                       attempt=attempt, grasped=grasped, reason=reason, steps=steps)
+            other = False
             if grasped:
                 self.s.robot.place(lease_id)
                 self._emit("place", "placed the object in the drop zone")
+                # A hand closed beside the target can lift its neighbour, and the fingers' stop reads as held
+                # all the same; with the arm home again the head camera shows whether the target is still there.
+                left = self._retried("planner.check_completion", self.s.planner.check_completion, instruction,
+                                     obs.head, self._observe().head)
+                if not left.done:
+                    grasped, other = False, True
+                    reason = f"another object was carried: the target is still on the table ({left.reasoning})"
+            self._emit("attempt", f"attempt {attempt}: {'grasped' if grasped else 'failed'} ({reason})",
+                       attempt=attempt, grasped=grasped, reason=reason, steps=steps, carried_other=other)
+            if grasped:
                 return True
             self.s.robot.reset(lease_id=lease_id)
             self._emit("reset", "robot reset to its initial pose")

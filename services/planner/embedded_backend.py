@@ -9,6 +9,7 @@ object it asks for is left on the table. Its raw text is a short account of what
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from dexgrasp_client.errors import FailedPrecondition
 
@@ -31,6 +32,14 @@ FOREIGN_COLOUR_MARGIN = 72.0
 # 0 there: 5 / 5 / 4 / 5 errors).
 LEFT_COLOUR_MARGIN = 4.0
 PUSH_REACH = 2.5  # a failed grasp moves the target at most this many of its sizes (centre to centre)
+
+
+def _moved(a: SeenObject, b: SeenObject, reach: float) -> float:
+    """How unlike object a at the start is object b now: the distance between their centres in reaches, plus how
+    far apart their boxes' widths and heights are (log ratios)."""
+    wa, wb = a.box[2:] - a.box[:2], b.box[2:] - b.box[:2]
+    shift = np.linalg.norm((a.box[:2] + a.box[2:]) / 2 - (b.box[:2] + b.box[2:]) / 2) / reach
+    return float(shift + np.abs(np.log(np.maximum(wa, 1.0) / np.maximum(wb, 1.0))).sum())
 
 
 class EmbeddedBackend:
@@ -80,10 +89,12 @@ class EmbeddedBackend:
         return options[-1]
 
     def _target_left(self, request: Request, initial: list[SeenObject], current: list[SeenObject]) -> list[SeenObject]:
-        """What is left of a one-object prompt's target: as many objects of its colour near its place as there
-        were at the start. A failed grasp pushes or tips the target a few centimetres (its shape class may
-        change, its colour does not); a grasp takes it away — to the drop zone, which may be in view — and
-        leaves one fewer there (the other of two red cans side by side stays and is not asked for)."""
+        """What is left of a one-object prompt's target: the objects of its colour near its place at the start,
+        each paired with one there now (nearest in place and size, one to one); the target is left when it keeps
+        a partner. A failed grasp pushes or tips the target a few centimetres (its shape class may change, its
+        colour does not) and it keeps its partner; a grasp takes it away — to the drop zone, which may be in
+        view — and leaves it none. Counting alone would take a neighbour of its colour carried off instead (the
+        orange bottle lifted from beside an orange mandarin) for the target."""
         if not initial:
             return []
         target = self.matcher.best(request, initial)
@@ -94,8 +105,14 @@ class EmbeddedBackend:
             return [o for o in objects if has_colour(o, target.colour)
                     and np.linalg.norm((o.box[:2] + o.box[2:]) / 2 - centre) <= reach]
 
-        left = near(current)
-        return left if len(left) >= len(near(initial)) else []
+        before, now = near(initial), near(current)
+        if not now:
+            return []
+        cost = np.array([[_moved(a, b, reach) for b in now] for a in before])
+        rows, cols = linear_sum_assignment(cost)
+        paired = dict(zip(rows.tolist(), cols.tolist()))
+        i = next(k for k, o in enumerate(before) if o is target)
+        return [now[paired[i]]] if i in paired else []
 
     def _require_colour(self, request: Request, objects: list[SeenObject], text: str) -> None:
         """Grasping an object of another colour than the one asked for is worse than saying so: the object may

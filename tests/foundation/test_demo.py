@@ -25,13 +25,15 @@ def test_demo_runs_the_whole_stack_and_grasps_the_prompted_object(tmp_path, free
     assert proc.returncode == 0, proc.stdout + proc.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["prompt"] == "grasp the red cup" and summary["task"]["status"] == "succeeded"
-    # Not the planner's word alone: the emulator saw the target at rest by the drop zone.
+    # Not the planner's word alone: the emulator saw the target carried out of the workspace.
     assert summary["target_removed"], summary
     events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
     kinds = [e["kind"] for e in events]
     for earlier, later in (("proposal", "grounding"), ("grounding", "segmentation"), ("segmentation", "attempt"),
-                           ("attempt", "place")):
+                           ("verification", "place")):
         assert kinds.index(earlier) < kinds.index(later), kinds
+    last = [e for e in events if e["kind"] == "attempt"][-1]
+    assert last["payload"]["grasped"] and not last["payload"]["carried_other"], last
     assert events[-1]["status"] == "succeeded"
     video = cv2.VideoCapture(str(tmp_path / "head.mp4"))
     assert int(video.get(cv2.CAP_PROP_FRAME_COUNT)) >= 5 and int(video.get(cv2.CAP_PROP_FRAME_WIDTH)) == 640

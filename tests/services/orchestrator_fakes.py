@@ -18,6 +18,7 @@ from dexgrasp_client.types import ActionChunk
 
 TRACE = Trace("scripted", "test", 0.0, "", "test")
 BOX = np.array([10.0, 8.0, 30.0, 24.0])
+INSTRUCTION = "Grasp the red cube."  # what the scripted planner proposes
 
 
 class ScriptedPlanner:
@@ -27,8 +28,9 @@ class ScriptedPlanner:
     names (FailedPrecondition)."""
 
     def __init__(self, verdicts=(True,), needed: int = 1, ground_failures: int = 0, vanish_at: int = 0,
-                 not_found: tuple[int, ...] = ()) -> None:
+                 not_found: tuple[int, ...] = (), others: tuple[bool, ...] = ()) -> None:
         self.verdicts = list(verdicts)
+        self.others = list(others)  # after each verified grasp in turn: whether another object was carried
         self.needed = needed
         self.verified = 0
         self.ground_failures = ground_failures
@@ -38,13 +40,19 @@ class ScriptedPlanner:
         self.backgrounds: list[np.ndarray] = []
 
     def check_completion(self, prompt, initial_head, current_head) -> Completion:
+        if prompt == INSTRUCTION:  # after a place: did the instruction's target leave the table?
+            self.calls.append("check_target")
+            other = self.others.pop(0) if self.others else False
+            self.verified -= other
+            return Completion(not other, "the red cube is still on the table" if other else "the red cube is gone",
+                              TRACE)
         self.calls.append("check_completion")
         gone = 0 < self.vanish_at <= self.calls.count("check_completion")
         return Completion(gone or self.verified >= self.needed, f"{self.verified} of {self.needed} grasped", TRACE)
 
     def propose(self, prompt, initial_head, current_head) -> Proposal:
         self.calls.append("propose")
-        return Proposal("Grasp the red cube.", TRACE)
+        return Proposal(INSTRUCTION, TRACE)
 
     def ground(self, instruction, head) -> Grounding:
         self.calls.append("ground")

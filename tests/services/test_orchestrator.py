@@ -64,7 +64,7 @@ def test_a_task_runs_the_papers_loop_and_succeeds(robot):
     assert task.status == TaskStatus.SUCCEEDED and task.error == ""
     assert (task.grasps_succeeded, task.attempts) == (1, 1)
     assert [e.kind for e in events] == ["status", "status", "completion", "proposal", "grounding", "segmentation",
-                                        "verification", "attempt", "place", "completion", "status"]
+                                        "verification", "place", "attempt", "completion", "status"]
     assert [e.sequence for e in events] == list(range(1, len(events) + 1))
     assert [e.status for e in events if e.kind == "status"] == [TaskStatus.PENDING, TaskStatus.RUNNING,
                                                                 TaskStatus.SUCCEEDED]
@@ -155,6 +155,25 @@ def test_an_attempt_never_verified_ends_at_its_step_limit_then_the_robot_resets_
     assert [a["steps"] for a in attempts] == [FAST.max_steps_per_attempt] * 2
     assert {a["reason"] for a in attempts} == {"nothing in the hand"} and not any(a["grasped"] for a in attempts)
     assert kinds.index("reset") < kinds.index("grounding", kinds.index("attempt"))
+
+
+def test_another_object_carried_away_is_a_failed_attempt_and_the_target_is_grasped_again(robot):
+    # The hand closed beside the target and lifted its neighbour: the fingers read as held and the object is
+    # placed, but the head camera still shows the target, so the attempt failed and the next one grounds again.
+    planner = ScriptedPlanner(verdicts=[True, True], others=(True,))
+    orch = _orchestrator(robot, planner)
+    try:
+        task, events = _run(orch, max_attempts_per_grasp=2, max_grasps=1)
+    finally:
+        orch.close()
+    assert task.status == TaskStatus.SUCCEEDED and (task.attempts, task.grasps_succeeded) == (2, 1)
+    attempts = [e.payload for e in events if e.kind == "attempt"]
+    assert [(a["grasped"], a["carried_other"]) for a in attempts] == [(False, True), (True, False)]
+    assert "still on the table" in attempts[0]["reason"]
+    kinds = [e.kind for e in events]
+    assert kinds.count("place") == 2 and kinds.count("grounding") == 2
+    assert kinds.index("reset") < kinds.index("grounding", kinds.index("attempt"))
+    assert planner.calls.count("check_target") == 2
 
 
 def test_an_instruction_the_planner_no_longer_grounds_is_left_for_a_new_proposal(robot):

@@ -91,6 +91,25 @@ def test_a_pushed_target_is_not_done_a_removed_one_is(make_planner):
             assert planner.check_completion(prompt, initial, emu.render("head")).done is True, prompt
 
 
+def test_a_neighbour_of_the_targets_colour_carried_off_leaves_the_target_not_done(make_planner):
+    # The orange mandarin stands beside an orange bottle: a hand closed beside the mandarin lifts the bottle.
+    # One orange object fewer there, but the one left is the mandarin — in place and size.
+    from services.cli.demo import default_prompt
+    from sim_robot.expert import DROP_ZONE
+
+    scene = generate("unseen-objects", 5, 0)[4]
+    prompt = default_prompt(scene)
+    assert prompt == "grasp the orange fruit"
+    for carried, done in (("orange_soda_bottle_02", False), (scene.target, True)):
+        with Emulator(scene) as emu:
+            planner = make_planner(evaluation._empty_table(emu))
+            initial = emu.render("head")
+            emu.set_object_pose(carried, DROP_ZONE, emu.object_pose(carried)[1])
+            for _ in range(20):
+                emu.step(emu.last_action())
+            assert planner.check_completion(prompt, initial, emu.render("head")).done is done, carried
+
+
 def test_a_prompt_for_a_colour_nothing_on_the_table_has_is_refused_not_grasped_otherwise(make_planner):
     from dexgrasp_client.errors import FailedPrecondition
 

@@ -5,7 +5,7 @@ from sim_robot import library
 from sim_robot.emulator import Emulator
 from sim_robot.expert import (_THUMB_TIP_DX, _THUMB_TIP_X0, Expert, GraspStrategy, plan_grasp, plan_place,
                                run_episode)
-from sim_robot.scene import SHAPE_FAMILIES, BoxShape, CylinderShape, Scene
+from sim_robot.scene import SHAPE_FAMILIES, WORKSPACE_Y, BoxShape, CylinderShape, Scene, carried_off
 from sim_robot.spec import ROBOT
 from sim_test_scenes import BOX, first_of_family, library_object_at, obj
 
@@ -81,8 +81,16 @@ def test_expert_full_hold_and_place(family):
     for a in plan_place(em):
         em.step(a)
     gt = em.ground_truth()[scene.target]
-    assert not gt.in_hand
+    assert not gt.in_hand and carried_off(gt.position, gt.left_table), gt
     assert em.state()[:7] == pytest.approx(np.array(ROBOT.home)[:7], abs=0.05)
+
+
+def test_a_knocked_object_is_not_carried_off_however_far_it_rolls_within_reach():
+    em = _one(BOTTLE)
+    pos, quat = em.object_pose(BOTTLE.name)
+    em.set_object_pose(BOTTLE.name, [pos[0], WORKSPACE_Y[1] + 0.05, pos[2]], quat)  # rolled 20 cm, to the edge
+    gt = em.ground_truth()[BOTTLE.name]
+    assert gt.on_table and not carried_off(gt.position, gt.left_table)
 
 
 def test_tall_box_near_the_base_is_grasped_from_the_top():
