@@ -4,11 +4,12 @@ Each scene of a split is loaded into an emulated robot (lockstep) — first clea
 planner its picture of the empty table, as at a real workcell's set-up (`--no-background`: no picture) — and the prompt "grasp the <colour> <category>"
 of its target goes to the orchestrator, which drives the embedded planner, the classical perception and the
 shipped controller (all in-process, as `local` dependencies). After the task, the emulator's ground truth says
-whether the target really was carried away, so the orchestrator's own verdict — the planner's
-verification and completion check — is scored against it. Carried means gone from the workspace: more than 10 cm
-beyond it or off the table (`sim_robot.scene.carried_off`), where placing an object leaves it — not merely moved: a
-knocked bottle can roll 15 cm and stay within reach. `carried_at[k]`: the target carried with a verified grasp within k attempts (the system's
-success@k); `carried_rate` also counts a target carried there without one. Prints the figures and writes per-task rows.
+whether the target really was carried away, so the orchestrator's own verdict — the planner's verification and
+completion check — is scored against it. Carried means gone from the workspace: more than 10 cm beyond it or off
+the table (`sim_robot.scene.carried_off`), where placing an object leaves it — not merely moved: a knocked bottle
+can roll 15 cm and stay within reach. `carried_at[k]`: the target carried with a verified grasp within k attempts
+(the system's success@k); `carried_rate` also counts a target carried there without one. Prints the figures and
+writes per-task rows.
 
     MUJOCO_GL=egl python benchmarks/bench_stack.py --split single-unseen --episodes 20 --out stack.json
 """
@@ -42,8 +43,8 @@ def main() -> None:
     from services.orchestrator.loop import LoopSettings, Services
     from services.orchestrator.store import MemoryTaskStore
     from services.registry import resolve
-    from sim_robot.scene import carried_off
     from sim_robot.recorder import parse_resolution
+    from sim_robot.scene import carried_off
     from sim_robot.splits import generate
 
     size = {}

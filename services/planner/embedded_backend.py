@@ -34,7 +34,7 @@ LEFT_COLOUR_MARGIN = 4.0
 PUSH_REACH = 2.5  # a failed grasp moves the target at most this many of its sizes (centre to centre)
 
 
-def _moved(a: SeenObject, b: SeenObject, reach: float) -> float:
+def _unlike(a: SeenObject, b: SeenObject, reach: float) -> float:
     """How unlike object a at the start is object b now: the distance between their centres in reaches, plus how
     far apart their boxes' widths and heights are (log ratios)."""
     wa, wb = a.box[2:] - a.box[:2], b.box[2:] - b.box[:2]
@@ -108,7 +108,7 @@ class EmbeddedBackend:
         before, now = near(initial), near(current)
         if not now:
             return []
-        cost = np.array([[_moved(a, b, reach) for b in now] for a in before])
+        cost = np.array([[_unlike(a, b, reach) for b in now] for a in before])
         rows, cols = linear_sum_assignment(cost)
         paired = dict(zip(rows.tolist(), cols.tolist()))
         i = next(k for k, o in enumerate(before) if o is target)
